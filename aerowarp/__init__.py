@@ -6,7 +6,7 @@ from .gusts import (FrozenTurbulence, Gust, HarmonicGust, OneMinusCosineGust, Sh
                     von_karman_psd, von_karman_turbulence)
 from .lattice import Lattice
 from .linear import LinearSystem, LinearUVLM, NormalwashDerivatives, normalwash_derivatives
-from .steady import SteadySolution, free_stream, solve_steady
+from .steady import SteadyCache, SteadySolution, free_stream, solve_steady
 from .unsteady import UnsteadyFlow, UnsteadyForces, UnsteadyState, step
 
 __all__ = [
@@ -17,18 +17,17 @@ __all__ = [
     "LinearSystem",
     "LinearUVLM",
     "NormalwashDerivatives",
-    "NormalwashDerivatives",
     "OneMinusCosineGust",
     "SharpEdgedGust",
     "UnsteadyFlow",
     "UnsteadyForces",
     "UnsteadyState",
+    "SteadyCache",
     "SteadySolution",
     "Wake",
     "bound_aic",
     "free_stream",
     "induced_velocity",
-    "normalwash_derivatives",
     "normalwash_derivatives",
     "normalwash_matrix",
     "solve_steady",

@@ -1,11 +1,94 @@
-"""Moving lattice data to a Warp device and launching the kernels on it."""
+"""Moving lattice data to a Warp device and launching the kernels on it.
+
+Warp runs a CPU kernel on one thread. The heavy kernels here (influence matrices, induced
+velocities, their derivatives) are independent over their target points, so on the CPU
+:func:`launch_split` cuts the points into one chunk per core and launches the chunks from a
+thread pool: the compiled kernel runs outside Python's global interpreter lock, and every chunk
+writes its own rows, so the result is the same as one launch, bit for bit. The number of threads
+is the number of cores this process may use, or ``AEROWARP_CPU_THREADS``.
+"""
 
 from __future__ import annotations
+
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import warp as wp
 
 from . import kernels
+
+_pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
+_warmed: set = set()
+
+
+def cpu_threads() -> int:
+    """Threads the CPU kernels are split over: ``AEROWARP_CPU_THREADS`` or the usable cores."""
+    env = os.environ.get("AEROWARP_CPU_THREADS")
+    if env:
+        try:
+            value = int(env)
+        except ValueError:
+            raise ValueError(f"AEROWARP_CPU_THREADS must be a positive integer, got {env!r}") from None
+        if value < 1:
+            raise ValueError(f"AEROWARP_CPU_THREADS must be a positive integer, got {env!r}")
+        return value
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:          # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _executor(n: int) -> ThreadPoolExecutor:
+    global _pool
+    with _pool_lock:
+        if _pool is None or _pool._max_workers < n:
+            _pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="aerowarp-cpu")
+        return _pool
+
+
+def launch_split(kernel, dim, inputs: list, outputs: list, split: set, device: str,
+                 min_rows: int = 8):
+    """``wp.launch`` whose first launch dimension is cut into chunks run by CPU threads.
+
+    Parameters
+    ----------
+    kernel, inputs, outputs, device : as for ``wp.launch``.
+    dim : int or tuple; its first entry is the dimension that is split.
+    split : positions, in ``inputs + outputs``, of the arrays indexed by that dimension (their
+        first axis); each chunk gets views of those rows, every other argument whole.
+    min_rows : smallest chunk worth a thread.
+
+    On a GPU, with one thread, or with fewer rows than ``2 min_rows``, this is one launch.
+    The first launch of a kernel on the CPU runs its chunks one after the other (Warp loads
+    the kernel's module then, which is not safe from several threads at once).
+    """
+    dims = (dim,) if isinstance(dim, int) else tuple(dim)
+    n_rows = int(dims[0])
+    threads = 1 if str(device).startswith("cuda") else min(cpu_threads(), n_rows // max(min_rows, 1))
+    if threads <= 1:
+        wp.launch(kernel, dim=dims if len(dims) > 1 else dims[0], inputs=inputs, outputs=outputs,
+                  device=device)
+        return
+    bounds = np.linspace(0, n_rows, threads + 1).astype(int)
+    n_in = len(inputs)
+
+    def run(k: int):
+        lo, hi = int(bounds[k]), int(bounds[k + 1])
+        args = [a[lo:hi] if i in split else a for i, a in enumerate(list(inputs) + list(outputs))]
+        wp.launch(kernel, dim=(hi - lo,) + dims[1:] if len(dims) > 1 else hi - lo,
+                  inputs=args[:n_in], outputs=args[n_in:], device=device)
+
+    key = (id(kernel), str(device))
+    if key not in _warmed:
+        for k in range(threads):
+            run(k)
+        _warmed.add(key)
+        return
+    for future in [_executor(threads).submit(run, k) for k in range(threads)]:
+        future.result()
 
 
 def check_device(device: str) -> str:
@@ -46,10 +129,9 @@ def normalwash_into(out: wp.array, points: wp.array, normals: wp.array, rings: w
     if block is None:
         block = kernels.BLOCK_CUDA if str(device).startswith("cuda") else kernels.BLOCK_CPU
     n_blocks = (n_span + block - 1) // block
-    wp.launch(kernels.normalwash_kernel(block), dim=(points.shape[0], n_blocks),
-              inputs=[points, normals, rings, int(bool(symmetry)), wp.float64(core_radius ** 2),
-                      int(col0)],
-              outputs=[out], device=device)
+    launch_split(kernels.normalwash_kernel(block), (points.shape[0], n_blocks),
+                 [points, normals, rings, int(bool(symmetry)), wp.float64(core_radius ** 2),
+                  int(col0)], [out], {0, 1, 6}, device)
 
 
 def velocity_into(out: wp.array, points: wp.array, rings: wp.array, symmetry: bool,
@@ -58,9 +140,9 @@ def velocity_into(out: wp.array, points: wp.array, rings: wp.array, symmetry: bo
     n_span = rings.shape[1] - 1
     if points.shape[0] == 0 or rings.shape[0] < 2 or n_span < 1:
         return
-    wp.launch(kernels.aic_velocity, dim=(points.shape[0], n_span),
-              inputs=[points, rings, int(bool(symmetry)), wp.float64(core_radius ** 2), int(col0)],
-              outputs=[out], device=device)
+    launch_split(kernels.aic_velocity, (points.shape[0], n_span),
+                 [points, rings, int(bool(symmetry)), wp.float64(core_radius ** 2), int(col0)],
+                 [out], {0, 5}, device)
 
 
 def n_grid_segments(m: int, n: int) -> int:
@@ -81,10 +163,26 @@ def add_induced_velocity(out: wp.array, points: wp.array, seg_a, seg_b, seg_gamm
     """``out += velocity induced at points by the segments`` (kernels.induced_velocity_segments)."""
     if points.shape[0] == 0 or seg_a.shape[0] == 0:
         return
-    wp.launch(kernels.induced_velocity_segments, dim=points.shape[0],
-              inputs=[points, seg_a, seg_b, seg_gamma, int(bool(symmetry)),
-                      wp.float64(core_radius ** 2)],
-              outputs=[out], device=device)
+    launch_split(kernels.induced_velocity_segments, points.shape[0],
+                 [points, seg_a, seg_b, seg_gamma, int(bool(symmetry)), wp.float64(core_radius ** 2)],
+                 [out], {0, 6}, device)
+
+
+#: Spanwise columns per strip of the grid-walk velocity kernel (kernels.grid_velocity_kernel).
+VELOCITY_BLOCK_CPU = 8
+VELOCITY_BLOCK_CUDA = 2
+
+
+def add_grid_velocity(out: wp.array, points: wp.array, rings: wp.array, seg_gamma: wp.array,
+                      symmetry: bool, core_radius: float, device: str, block: int | None = None):
+    """``out += velocity induced at points by one grid's segments`` (kernels.grid_velocity_kernel)."""
+    if points.shape[0] == 0 or rings.shape[0] < 1 or rings.shape[1] < 2:
+        return
+    if block is None:
+        block = VELOCITY_BLOCK_CUDA if str(device).startswith("cuda") else VELOCITY_BLOCK_CPU
+    launch_split(kernels.grid_velocity_kernel(block), points.shape[0],
+                 [points, rings, seg_gamma, int(bool(symmetry)), wp.float64(core_radius ** 2)],
+                 [out], {0, 5}, device)
 
 
 def root_on_plane(vertices: np.ndarray, symmetry: bool) -> bool:

@@ -9,7 +9,7 @@ row, so that segment is counted once.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import warp as wp
@@ -44,6 +44,7 @@ class SegmentSet:
     b: wp.array
     gamma: wp.array
     offsets: np.ndarray  # start of each grid's segments
+    grids: list = field(default_factory=list)  # the ring-vertex grids they were filled from
 
     @classmethod
     def allocate(cls, shapes, device: str) -> "SegmentSet":
@@ -61,13 +62,20 @@ def fill_segments(segments: SegmentSet, rings, gammas, upstream, downstream, on_
     for k, (r, g, up, down) in enumerate(zip(rings, gammas, upstream, downstream)):
         _device.grid_segments_into(segments.a, segments.b, segments.gamma, r, g, up, down,
                                    on_plane[k], int(segments.offsets[k]), device)
+    segments.grids = list(rings)
 
 
 def add_velocity(out: wp.array, points: wp.array, segment_sets, lattice: Lattice, device: str):
     """``out += velocity induced at points by every segment set`` (image vortices included)."""
     for s in segment_sets:
-        _device.add_induced_velocity(out, points, s.a, s.b, s.gamma, lattice.symmetry,
-                                     lattice.core_radius, device)
+        if len(s.grids) == len(s.offsets) - 1:      # structured: walk the grids
+            for k, rings in enumerate(s.grids):
+                _device.add_grid_velocity(out, points, rings,
+                                          s.gamma[int(s.offsets[k]):int(s.offsets[k + 1])],
+                                          lattice.symmetry, lattice.core_radius, device)
+        else:
+            _device.add_induced_velocity(out, points, s.a, s.b, s.gamma, lattice.symmetry,
+                                         lattice.core_radius, device)
 
 
 def bound_forces(lattice: Lattice, bound: SegmentSet, rings_dev, velocity_mid: wp.array,

@@ -495,3 +495,89 @@ def normalwash_gradient(points: wp.array(dtype=wp.vec3d), normals: wp.array(dtyp
                         vel = vel + v
     d_target[p] = d_target[p] + dx
     velocity[p] = velocity[p] + vel
+
+
+@wp.func
+def _velocity_inv(r1: wp.vec3d, i1: wp.float64, r2: wp.vec3d, i2: wp.float64,
+                  core2: wp.float64) -> wp.vec3d:
+    """Velocity of a unit segment from r = p - end and 1/|r| (0 inside the core)."""
+    c = wp.cross(r1, r2)
+    c2 = wp.dot(c, c)
+    r0 = r1 - r2
+    if c2 <= core2 * wp.dot(r0, r0) or i1 == ZERO or i2 == ZERO:
+        return wp.vec3d(ZERO, ZERO, ZERO)
+    return c * (wp.dot(r0, r1 * i1 - r2 * i2) * _rcp(FOUR_PI * c2))
+
+
+@functools.lru_cache(maxsize=None)
+def grid_velocity_kernel(block: int):
+    """Velocity induced at points by one grid of segments with net circulation.
+
+    ``kernel(points, rings, seg_gamma, symmetry, core2, out)`` adds to ``out[p]`` the
+    velocity of the grid's segments (``seg_gamma`` in kernels.grid_segments order: spanwise
+    ``i n + j``, then chordwise ``(m + 1) n + i (n + 1) + j``), images included; launch over
+    the points.  Each thread walks the grid chordwise in strips of ``block`` columns, so the
+    distance to every vertex is normalised once per strip (instead of once per segment end,
+    four times per vertex) and each segment costs a cross product and one reciprocal.
+    """
+    nv = block + 1
+    vec_v = wp.types.vector(length=nv, dtype=wp.float64)
+
+    @wp.func
+    def walk(x: wp.vec3d, rings: wp.array2d(dtype=wp.vec3d),
+             seg_gamma: wp.array(dtype=wp.float64), j0: int, core2: wp.float64) -> wp.vec3d:
+        m = rings.shape[0] - 1
+        n = rings.shape[1] - 1
+        chord0 = (m + 1) * n
+        v = wp.vec3d(ZERO, ZERO, ZERO)
+        rx = vec_v()
+        ry = vec_v()
+        rz = vec_v()
+        inv = vec_v()
+        for i in range(m + 1):
+            sx = vec_v()
+            sy = vec_v()
+            sz = vec_v()
+            sinv = vec_v()
+            for jj in range(nv):
+                r = x - rings[i, wp.min(j0 + jj, n)]
+                sx[jj] = r[0]
+                sy[jj] = r[1]
+                sz[jj] = r[2]
+                sinv[jj] = _inv_length(r, core2)
+            for jj in range(block):
+                j = j0 + jj
+                if j < n:           # spanwise segment (i, j) -> (i, j + 1)
+                    g = seg_gamma[i * n + j]
+                    if g != ZERO:
+                        v = v + g * _velocity_inv(
+                            wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj],
+                            wp.vec3d(sx[jj + 1], sy[jj + 1], sz[jj + 1]), sinv[jj + 1], core2)
+                if i > 0 and j <= n:    # chordwise segment (i - 1, j) -> (i, j)
+                    g = seg_gamma[chord0 + (i - 1) * (n + 1) + j]
+                    if g != ZERO:
+                        v = v + g * _velocity_inv(
+                            wp.vec3d(rx[jj], ry[jj], rz[jj]), inv[jj],
+                            wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj], core2)
+            rx = sx
+            ry = sy
+            rz = sz
+            inv = sinv
+        return v
+
+    @wp.kernel(module="unique")
+    def grid_velocity(points: wp.array(dtype=wp.vec3d), rings: wp.array2d(dtype=wp.vec3d),
+                      seg_gamma: wp.array(dtype=wp.float64), symmetry: int, core2: wp.float64,
+                      out: wp.array(dtype=wp.vec3d)):
+        p = wp.tid()
+        x = points[p]
+        n = rings.shape[1] - 1
+        v = wp.vec3d(ZERO, ZERO, ZERO)
+        vm = wp.vec3d(ZERO, ZERO, ZERO)
+        for j0 in range(0, n + 1, block):
+            v = v + walk(x, rings, seg_gamma, j0, core2)
+            if symmetry != 0:
+                vm = vm + walk(mirror(x), rings, seg_gamma, j0, core2)
+        out[p] = out[p] + v + mirror(vm)
+
+    return grid_velocity

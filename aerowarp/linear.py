@@ -149,9 +149,9 @@ def normalwash_derivatives(lattice: Lattice, gamma, wake: Wake | None = None,
         start = 0
         for r, g in zip(grids, gammas):
             rings, seg_gamma = _closed_ring_segments(r, g, device)
-            wp.launch(kernels.normalwash_gradient, dim=n_p,
-                      inputs=[pts, nrm, rings, seg_gamma, sym, core2, start],
-                      outputs=[d_src, d_target, velocity], device=device)
+            _device.launch_split(kernels.normalwash_gradient, n_p,
+                                 [pts, nrm, rings, seg_gamma, sym, core2, start],
+                                 [d_src, d_target, velocity], {0, 1, 7, 8, 9}, device)
             start += r.shape[0] * r.shape[1]
         return d_src.numpy()
 
@@ -542,9 +542,9 @@ class LinearUVLM:
 
         def launch(rings, seg_gamma, vertex0, pts, b, d_src, d_target, velocity):
             cols = 1 if on_gpu else rings.shape[1]
-            wp.launch(kernel, dim=(b, (rings.shape[1] + cols - 1) // cols),
-                      inputs=[pts, rings, seg_gamma, int(lat.symmetry), core2, vertex0, cols],
-                      outputs=[d_src, d_target, velocity], device=dev)
+            _device.launch_split(kernel, (b, (rings.shape[1] + cols - 1) // cols),
+                                 [pts, rings, seg_gamma, int(lat.symmetry), core2, vertex0, cols],
+                                 [d_src, d_target, velocity], {0, 7, 8, 9}, dev)
 
         for lo in range(0, points.shape[0], batch):
             hi = min(lo + batch, points.shape[0])

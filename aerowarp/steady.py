@@ -6,12 +6,14 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse.linalg
+
 from . import _device, _forces
 from .influence import Wake, normalwash_matrix, segment_sets
 from .lattice import Lattice
 
-__all__ = ["SteadySolution", "solve_steady", "solve_with_wake", "free_stream", "steady_wake",
-           "kutta_matrix"]
+__all__ = ["SteadySolution", "SteadyCache", "solve_steady", "solve_with_wake", "free_stream",
+           "steady_wake", "kutta_matrix"]
 
 #: The steady wake's far end lies this many lattice sizes downstream; its closing segment
 #: then changes the velocity on the wing by about (size / distance)^2 = 1e-12 relative.
@@ -77,7 +79,44 @@ def kutta_matrix(lattice: Lattice, wake_shapes) -> np.ndarray:
     return np.vstack(rows)
 
 
-def solve_with_wake(lat: Lattice, v_inf: np.ndarray, wake_grids, device: str) -> tuple:
+class SteadyCache:
+    """The LU factors of the last steady influence system, kept for the next, nearby solve.
+
+    In a coupled iteration the lattice moves a little from one solve to the next. Given the
+    cache, :func:`solve_steady` solves the new system by GMRES preconditioned with the previous
+    factors (a few matrix products, to a relative residual of ``rtol``) instead of factoring it
+    anew, and factors it only when GMRES does not get there in ``max_iter`` iterations (the
+    lattice moved too much, or its size changed). A fresh cache factors on first use.
+    """
+
+    def __init__(self, rtol: float = 1e-13, max_iter: int = 12):
+        self.rtol = float(rtol)
+        self.max_iter = int(max_iter)
+        self.lu = None
+        self.factorisations = 0
+        self.iterations = 0     # GMRES iterations of the reuses
+
+    def solve(self, matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        if self.lu is not None and self.lu[0].shape == matrix.shape:
+            lu = self.lu
+            precond = scipy.sparse.linalg.LinearOperator(
+                matrix.shape, matvec=lambda r: scipy.linalg.lu_solve(lu, r), dtype=np.float64)
+            count = [0]
+            x, info = scipy.sparse.linalg.gmres(
+                matrix, rhs, x0=scipy.linalg.lu_solve(lu, rhs), M=precond, rtol=self.rtol,
+                atol=0.0, restart=self.max_iter, maxiter=1,
+                callback=lambda _: count.__setitem__(0, count[0] + 1), callback_type="pr_norm")
+            self.iterations += count[0]
+            scale = max(np.linalg.norm(rhs), np.finfo(float).tiny)
+            if info == 0 and np.linalg.norm(matrix @ x - rhs) <= 10 * self.rtol * scale:
+                return x
+        self.lu = scipy.linalg.lu_factor(matrix, check_finite=False)
+        self.factorisations += 1
+        return scipy.linalg.lu_solve(self.lu, rhs)
+
+
+def solve_with_wake(lat: Lattice, v_inf: np.ndarray, wake_grids, device: str,
+                    cache: SteadyCache | None = None) -> tuple:
     """Bound circulation of a lattice at rest with a steady wake of given shape.
 
     Parameters
@@ -91,6 +130,8 @@ def solve_with_wake(lat: Lattice, v_inf: np.ndarray, wake_grids, device: str) ->
         of that column's trailing-edge ring (Kutta condition, steady flow).
     device : str
         Warp device.
+    cache : SteadyCache, optional
+        Factors of a previous, nearby system to precondition with (and to update).
 
     Returns
     -------
@@ -105,7 +146,9 @@ def solve_with_wake(lat: Lattice, v_inf: np.ndarray, wake_grids, device: str) ->
                                lat.core_radius, device)
     shapes = [(w.shape[0] - 1, w.shape[1] - 1) for w in wake_grids]
     kutta = kutta_matrix(lat, shapes)
-    gamma = scipy.linalg.solve(a_bound + a_wake @ kutta, -lat.normals @ v_inf)
+    matrix = a_bound + a_wake @ kutta
+    rhs = -lat.normals @ v_inf
+    gamma = scipy.linalg.solve(matrix, rhs) if cache is None else cache.solve(matrix, rhs)
     if not np.all(np.isfinite(gamma)):
         raise np.linalg.LinAlgError("steady VLM: singular influence matrix")
     wake_gamma = kutta @ gamma
@@ -161,7 +204,7 @@ def _check_positive(**values):
 
 def solve_steady(lat: Lattice, velocity: float, alpha_deg: float, density: float,
                  moment_point=(0.0, 0.0, 0.0), reference_chord: float | None = None,
-                 device: str = "cpu") -> SteadySolution:
+                 device: str = "cpu", cache: SteadyCache | None = None) -> SteadySolution:
     """Steady vortex-lattice solution of a lattice at rest in a uniform stream.
 
     Parameters
@@ -180,6 +223,8 @@ def solve_steady(lat: Lattice, velocity: float, alpha_deg: float, density: float
         Chord (m) for CM; by default the planform area over the meshed span.
     device : str
         Warp device.
+    cache : SteadyCache, optional
+        Reuse the factors of the previous solve on a nearby lattice (coupled iterations).
 
     Returns
     -------
@@ -188,7 +233,7 @@ def solve_steady(lat: Lattice, velocity: float, alpha_deg: float, density: float
     _check_positive(velocity=velocity, density=density)
     device = _device.check_device(device)
     v_inf = free_stream(velocity, alpha_deg)
-    gamma, wake = solve_with_wake(lat, v_inf, steady_wake(lat, v_inf), device)
+    gamma, wake = solve_with_wake(lat, v_inf, steady_wake(lat, v_inf), device, cache)
     sets = segment_sets(lat, gamma, wake, device)
     mid = np.concatenate([_forces.segment_midpoints(r) for r in lat.rings])
     vel = _device.vec3(np.broadcast_to(v_inf, mid.shape), device)

@@ -7,6 +7,13 @@ the last few of these structural answers with least-squares weights. Converged w
 every degree of freedom is below ``tol`` times the largest of them. Measured on the Pazy wing
 (5 deg, 30 spanwise panels, tol 1e-7): 5, 6 and 7 iterations at 30, 50 and 60 m/s, against 7, 8
 and 8 for the plain fixed point (``memory=0``) and 6, 10 and 11 with Aitken's dynamic relaxation.
+
+The result is the beam's answer to the last aerodynamic loads (in equilibrium with them, so the
+clamp's reaction balances them exactly) with the lattice and circulation of the shape those
+loads were computed on, which lies within ``tol`` of it: no extra aerodynamic solve is spent on
+the answer. From one iteration to the next the influence system
+is solved by GMRES preconditioned with the previous iteration's LU factors
+(``aerowarp.SteadyCache``).
 """
 
 from __future__ import annotations
@@ -44,7 +51,8 @@ class StaticEquilibrium:
     wing, velocity (m/s), density (kg/m^3), alpha_deg (root pitch), gravity (bool).
     beam : the pitched beam the state belongs to.
     beam_state : structures.BeamState at equilibrium (its loads are the aero and gravity loads).
-    lattice : the deformed aerowarp.Lattice.
+    lattice : the deformed aerowarp.Lattice the loads were computed on (its shape is the one
+        before the last structural update, which is below ``tol``).
     aero : the aerowarp.SteadySolution on it (circulation, vertex forces).
     lift : N, component of the aerodynamic force normal to the free stream (+z), meshed half.
     aero_force : (3,) N, G frame, total aerodynamic force on the meshed half.
@@ -138,12 +146,12 @@ def _strips(wing: WingModel, beam: st.Beam) -> StripMap:
 
 
 def aero_loads(wing: WingModel, strips: StripMap, state: st.BeamState | None, velocity: float,
-               density: float, device: str):
+               density: float, device: str, cache: aerowarp.SteadyCache | None = None):
     """Steady UVLM on the shape of ``state``: (lattice, solution, beam nodal Loads)."""
     vertices = strips.vertices(state)
     lattice = aerowarp.Lattice.from_grid(vertices, symmetry=wing.symmetry)
     sol = aerowarp.solve_steady(lattice, velocity=velocity, alpha_deg=0.0, density=density,
-                                device=device)
+                                device=device, cache=cache)
     loads = strips.nodal_loads(state, sol.vertex_forces[0])
     return lattice, sol, loads
 
@@ -196,11 +204,12 @@ def static_equilibrium(
     history: list[float] = []
     targets: list[np.ndarray] = []
     updates: list[np.ndarray] = []
+    cache = aerowarp.SteadyCache()   # the influence factors of one iteration precondition the next
     for it in range(1, max_iter + 1):
         t0 = time.perf_counter()
-        lattice, sol, loads = aero_loads(wing, strips, state, velocity, density, device)
+        lattice, sol, aero = aero_loads(wing, strips, state, velocity, density, device, cache)
         t1 = time.perf_counter()
-        loads = loads + extra
+        loads = aero + extra
         start = state if state is not None else st.BeamState.undeformed(beam)
         try:
             target = st.solve_static(beam, loads=loads, initial=start)
@@ -216,7 +225,6 @@ def static_equilibrium(
         history.append(float(np.abs(update).max() / size))
         log.debug("coupling iteration %d: relative update %.3e", it, history[-1])
         if history[-1] <= tol:
-            state = target
             break
         if not np.isfinite(history[-1]) or (it > 10 and history[-1] > 1e3 * min(history)):
             raise AeroelasticConvergenceError(f"coupled iteration diverges at {velocity} m/s", history)
@@ -230,9 +238,10 @@ def static_equilibrium(
         raise AeroelasticConvergenceError(
             f"coupled iteration did not converge in {max_iter} iterations at {velocity} m/s", history
         )
-    # the final aerodynamics on the converged shape
-    lattice, sol, aero = aero_loads(wing, strips, state, velocity, density, device)
-    state = st.BeamState(beam, state.q, loads=aero + extra, residual_history=state.residual_history)
+    # no further aerodynamic solve: the beam state is the structural answer to the last loads
+    # (so the clamp reaction balances them exactly), the lattice and circulation those of the
+    # shape the loads were computed on, within tol of it
+    state = st.BeamState(beam, target.q, loads=loads, residual_history=target.residual_history)
     root_force, root_moment = st.assembler(beam).reactions(state.q, state.loads)
     tip = beam.tip_node
     lift = float(sol.force[2])

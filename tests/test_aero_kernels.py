@@ -137,3 +137,51 @@ def test_normalwash_block_sizes_agree(device):
                                 wp.array(rings, dtype=wp.vec3d, device=device), True, CORE, 0,
                                 device, block)
         np.testing.assert_allclose(out.numpy(), ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_grid_walk_velocity_block_sizes_match_rings(device):
+    """The grid-walk velocity kernel (strips of 1, 2, 4, 8 columns; 7 columns leave a
+    remainder for each) against the numpy ring sum, images included."""
+    from aerowarp import _device, _forces
+    from aerowarp.influence import segment_sets
+    rng = np.random.default_rng(6)
+    lat = aerowarp.Lattice.from_grid(_random_grid(rng, 3, 7) + np.array([0.0, 0.1, 0.0]),
+                                     symmetry=True)
+    gamma = rng.standard_normal(lat.n_panels)
+    points = rng.random((40, 3)) * np.array([1.0, 3.5, 0.5])
+    ref = np.einsum("prk,r->pk", numpy_ring_matrix(points, lat.rings[0], True, CORE), gamma)
+    (bound,) = segment_sets(lat, gamma, None, device)
+    for block in (1, 2, 4, 8):
+        out = wp.zeros(40, dtype=wp.vec3d, device=device)
+        _device.add_grid_velocity(out, wp.array(points, dtype=wp.vec3d, device=device),
+                                  bound.grids[0], bound.gamma, True, CORE, device, block)
+        np.testing.assert_allclose(out.numpy(), ref, rtol=1e-11,
+                                   atol=1e-12 * np.abs(ref).max())
+    # and the plain segment-list kernel it replaced
+    out = wp.zeros(40, dtype=wp.vec3d, device=device)
+    _forces.add_velocity(out, wp.array(points, dtype=wp.vec3d, device=device),
+                         [_forces.SegmentSet(bound.a, bound.b, bound.gamma, bound.offsets)], lat,
+                         device)
+    np.testing.assert_allclose(out.numpy(), ref, rtol=1e-11, atol=1e-12 * np.abs(ref).max())
+
+
+def test_cpu_threads_change_nothing(monkeypatch):
+    """Kernels split over CPU threads (aerowarp._device.launch_split) give the one-thread
+    result bit for bit: every chunk writes its own rows."""
+    rng = np.random.default_rng(7)
+    lat = aerowarp.Lattice.tapered(1.5, 0.6, 0.3, 4, 9, sweep_deg=20.0, symmetry=True)
+    gamma = rng.standard_normal(lat.n_panels)
+    points = rng.random((101, 3)) * np.array([1.5, 1.5, 0.4])
+    results = []
+    for threads in ("1", "2", "3"):
+        monkeypatch.setenv("AEROWARP_CPU_THREADS", threads)
+        results.append((aerowarp.bound_aic(lat),
+                        aerowarp.velocity_matrix(points, lat.rings, True),
+                        aerowarp.induced_velocity(lat, gamma, points)))
+    for other in results[1:]:
+        for a, b in zip(results[0], other):
+            np.testing.assert_array_equal(a, b)
+    monkeypatch.setenv("AEROWARP_CPU_THREADS", "zero")
+    with pytest.raises(ValueError, match="AEROWARP_CPU_THREADS must be a positive integer"):
+        aerowarp.bound_aic(lat)

@@ -111,3 +111,26 @@ def test_solve_steady_rejects_bad_input():
         aerowarp.solve_steady(lat, -1.0, 2.0, 1.0)
     with pytest.raises(ValueError, match="density must be positive"):
         aerowarp.solve_steady(lat, 1.0, 2.0, 0.0)
+
+
+def test_steady_cache_reuses_factors_and_matches_the_direct_solve():
+    """A coupled iteration's next lattice, solved by GMRES preconditioned with the previous LU
+    factors, gives the direct solution to the cache's residual tolerance (1e-13)."""
+    lat = aerowarp.Lattice.tapered(2.0, 0.5, 0.3, 6, 12, symmetry=True)
+    grid = lat.surfaces[0]
+    bent = grid.copy()
+    bent[..., 2] += 0.02 * (grid[..., 1] / 2.0) ** 2     # a bending of 1 % of the span at the tip
+    moved = aerowarp.Lattice.from_grid(bent, symmetry=True)
+    cache = aerowarp.SteadyCache()
+    first = aerowarp.solve_steady(lat, 30.0, 4.0, 1.225, cache=cache)
+    assert cache.factorisations == 1
+    np.testing.assert_array_equal(first.gamma, aerowarp.solve_steady(lat, 30.0, 4.0, 1.225).gamma)
+    second = aerowarp.solve_steady(moved, 30.0, 4.0, 1.225, cache=cache)
+    direct = aerowarp.solve_steady(moved, 30.0, 4.0, 1.225)
+    assert cache.factorisations == 1 and 0 < cache.iterations <= cache.max_iter
+    np.testing.assert_allclose(second.gamma, direct.gamma, rtol=0, atol=1e-11 * np.abs(direct.gamma).max())
+    np.testing.assert_allclose(second.force, direct.force, rtol=1e-11)
+    # another size: factored anew
+    other = aerowarp.Lattice.tapered(2.0, 0.5, 0.3, 4, 12, symmetry=True)
+    aerowarp.solve_steady(other, 30.0, 4.0, 1.225, cache=cache)
+    assert cache.factorisations == 2
