@@ -5,12 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 
-def add_condition_arguments(parser, n_chord: int, n_span: int) -> None:
-    """The wing, the flight condition, the lattice, the device and the output folder."""
+def add_condition_arguments(parser, n_chord: int, n_span: int, velocity: bool = True) -> None:
+    """The wing, the flight condition (``--velocity`` unless ``velocity=False``), the lattice,
+    the device and the output folder."""
     parser.add_argument("--wing", choices=["pazy", "goland"], default="pazy")
     parser.add_argument("--skin", choices=["on", "off"], default="on", help="Pazy skin")
     parser.add_argument("--tip-mass", action="store_true", help="Pazy 10 g trailing-edge tip mass")
-    parser.add_argument("--velocity", type=float, required=True, help="free-stream speed, m/s")
+    if velocity:
+        parser.add_argument("--velocity", type=float, required=True, help="free-stream speed, m/s")
     parser.add_argument("--density", type=float, default=1.225, help="air density, kg/m^3")
     parser.add_argument("--alpha", type=float, default=5.0, help="root pitch, deg")
     parser.add_argument("--gravity", action="store_true", help="gravity on (-z)")

@@ -1,5 +1,6 @@
 """Command line: ``aerowarp pazy`` runs the Pazy wing analysis on the built-in model;
-``aerowarp static`` one static aeroelastic equilibrium; ``aerowarp gust`` one gust response."""
+``aerowarp static`` one static aeroelastic equilibrium; ``aerowarp flutter`` one wing's flutter
+sweep; ``aerowarp gust`` one gust response."""
 
 from __future__ import annotations
 
@@ -292,9 +293,11 @@ def run_pazy(out_dir: Path, progress: bool = True, quick: bool = False) -> None:
 def _wing_from_args(args):
     from .cases import goland, pazy
 
+    extra = {} if getattr(args, "wake_chords", None) is None else {"wake_length_chords": args.wake_chords}
     if args.wing == "pazy":
-        return pazy(skin=args.skin == "on", tip_mass=args.tip_mass, n_chord=args.n_chord, n_span=args.n_span)
-    return goland(n_chord=args.n_chord, n_span=args.n_span)
+        return pazy(skin=args.skin == "on", tip_mass=args.tip_mass, n_chord=args.n_chord,
+                    n_span=args.n_span, **extra)
+    return goland(n_chord=args.n_chord, n_span=args.n_span, **extra)
 
 
 def run_static(args) -> None:
@@ -318,6 +321,49 @@ def run_static(args) -> None:
     print(f"  plot: {path.resolve()}")
 
 
+def run_flutter(args) -> None:
+    """``aerowarp flutter``: one wing's flutter sweep, a summary, a CSV and the V-g and root-locus
+    plots."""
+    import csv
+
+    from .aeroelastic import flutter_sweep
+    from .flutter import plot_root_locus, plot_vg
+
+    start, stop, step = args.speeds
+    if not (0 < start < stop and step > 0):
+        raise SystemExit(f"--speeds: expected 0 < START < STOP and STEP > 0, got {start} {stop} {step}")
+    speeds = np.arange(start, stop + 0.5 * step, step)
+    wing = _wing_from_args(args)
+    kind = "undeformed (straight)" if args.straight else "deformed"
+    print(f"{wing.name}: flutter sweep {start:g}-{stop:g} m/s in {step:g} m/s steps, rho {args.density:g} "
+          f"kg/m^3, root pitch {args.alpha:g} deg, {kind} wing, {args.n_modes} modes, "
+          f"M={args.n_chord} N={args.n_span}")
+    t0 = time.perf_counter()
+    res = flutter_sweep(wing, speeds, density=args.density, alpha_deg=args.alpha,
+                        deformed=not args.straight, n_modes=args.n_modes, progress=not args.no_progress,
+                        gravity=args.gravity, damping_ratio=args.damping, device=args.device)
+    print(f"  {res.summary()}  ({time.perf_counter() - t0:.1f} s)")
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "flutter_modes.csv"
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        n = res.damping.shape[1]
+        writer.writerow(["speed_m_s", "tip_deflection_m", *[f"damping_{j}" for j in range(n)],
+                         *[f"frequency_Hz_{j}" for j in range(n)]])
+        for v, tip, g, f in zip(res.velocities, res.tip_deflection, res.damping, res.frequency_hz):
+            writer.writerow([f"{v:g}", f"{tip:.6g}", *[f"{x:.6g}" for x in g], *[f"{x:.6g}" for x in f]])
+    plt = _plt()
+    axes = plot_vg(res, max_frequency_hz=args.max_frequency)
+    axes[0].set_title(f"{wing.name}, {args.alpha:g} deg, {kind}")
+    axes[0].figure.savefig(args.out / "flutter_vg.png", dpi=120)
+    plt.close(axes[0].figure)
+    ax = plot_root_locus(res, max_frequency_hz=args.max_frequency)
+    ax.figure.savefig(args.out / "flutter_root_locus.png", dpi=120)
+    plt.close(ax.figure)
+    print(f"  damping and frequency per mode: {path.resolve()}; plots flutter_vg.png, "
+          "flutter_root_locus.png")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="aerowarp", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log solver progress")
@@ -329,6 +375,17 @@ def main(argv: list[str] | None = None) -> int:
                    help="flutter study at 1, 3, 5, 7 deg in 4 m/s steps (minutes instead of tens)")
     s = sub.add_parser("static", help="static aeroelastic equilibrium of one wing")
     add_condition_arguments(s, n_chord=16, n_span=60)
+    f = sub.add_parser("flutter", help="flutter sweep of one wing (linearised, Krylov-reduced UVLM)")
+    add_condition_arguments(f, n_chord=16, n_span=30, velocity=False)
+    f.add_argument("--speeds", type=float, nargs=3, default=[20.0, 90.0, 1.0],
+                   metavar=("START", "STOP", "STEP"), help="speed sweep, m/s")
+    f.add_argument("--straight", action="store_true",
+                   help="linearise the undeformed wing once and rescale (no static deformation)")
+    f.add_argument("--wake-chords", type=float, default=10.0, help="wake length, chords")
+    f.add_argument("--n-modes", type=int, default=16, help="structural modes")
+    f.add_argument("--damping", type=float, default=0.0, help="modal structural damping ratio")
+    f.add_argument("--max-frequency", type=float, default=120.0, help="plot modes below this, Hz")
+    f.add_argument("--no-progress", action="store_true", help="no progress bar")
     from .timedomain import add_gust_arguments, run_gust_cli
 
     g = sub.add_parser("gust", help="nonlinear gust response of one wing")
@@ -340,6 +397,8 @@ def main(argv: list[str] | None = None) -> int:
         run_pazy(args.out, progress=not args.no_progress, quick=args.quick)
     elif args.command == "static":
         run_static(args)
+    elif args.command == "flutter":
+        run_flutter(args)
     elif args.command == "gust":
         run_gust_cli(args)
     return 0

@@ -62,3 +62,23 @@ def test_command_line_static(tmp_path, capsys):
 def test_command_line_rejects_unknown_options():
     with pytest.raises(SystemExit):
         cli_main(["static", "--velocity", "20", "--speed", "3"])
+
+
+def test_command_line_flutter(tmp_path, capsys):
+    import csv
+
+    assert cli_main(["flutter", "--straight", "--alpha", "0", "--n-chord", "8", "--n-span", "15",
+                     "--wake-chords", "5", "--n-modes", "6", "--speeds", "50", "70", "5",
+                     "--no-progress", "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    # the straight Pazy wing flutters near 65 m/s (SHARPy, AePW3: 65.0 m/s): inside the sweep
+    assert "onset of mode" in text
+    with open(tmp_path / "flutter_modes.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["speed_m_s"]) for r in rows] == [50.0, 55.0, 60.0, 65.0, 70.0]
+    damping = np.array([[float(r[f"damping_{j}"]) for j in range(6)] for r in rows])
+    assert np.any((damping[0] > 0) & (damping[-1] < 0))    # a mode crosses zero damping
+    for name in ("flutter_vg.png", "flutter_root_locus.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+    with pytest.raises(SystemExit):
+        cli_main(["flutter", "--speeds", "70", "50", "5"])
