@@ -6,10 +6,16 @@ velocities, their derivatives) are independent over their target points, so on t
 thread pool: the compiled kernel runs outside Python's global interpreter lock, and every chunk
 writes its own rows, so the result is the same as one launch, bit for bit. The number of threads
 is the number of cores this process may use, or ``AEROWARP_CPU_THREADS``.
+
+OpenBLAS keeps its worker threads spinning for a while after each call; on a machine with few
+cores they then take the cores from these kernels (a 480 x 480 LU measured 50 times slower with
+two BLAS threads on 2 cores). :func:`blas_threads` holds BLAS to ``AEROWARP_BLAS_THREADS``
+threads (default 1; 0 leaves BLAS alone) inside the CPU solvers; on a GPU BLAS is left alone.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -26,19 +32,43 @@ _warmed: set = set()
 
 def cpu_threads() -> int:
     """Threads the CPU kernels are split over: ``AEROWARP_CPU_THREADS`` or the usable cores."""
-    env = os.environ.get("AEROWARP_CPU_THREADS")
-    if env:
-        try:
-            value = int(env)
-        except ValueError:
-            raise ValueError(f"AEROWARP_CPU_THREADS must be a positive integer, got {env!r}") from None
-        if value < 1:
-            raise ValueError(f"AEROWARP_CPU_THREADS must be a positive integer, got {env!r}")
-        return value
     try:
-        return max(1, len(os.sched_getaffinity(0)))
+        cores = len(os.sched_getaffinity(0))
     except AttributeError:          # not on Linux
-        return max(1, os.cpu_count() or 1)
+        cores = os.cpu_count() or 1
+    return _positive_env("AEROWARP_CPU_THREADS", max(1, cores), 1)
+
+
+def _positive_env(name: str, default: int, minimum: int) -> int:
+    env = os.environ.get(name)
+    if not env:
+        return default
+    try:
+        value = int(env)
+    except ValueError:
+        value = minimum - 1
+    if value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {env!r}")
+    return value
+
+
+_blas_controller = None
+
+
+@contextlib.contextmanager
+def blas_threads(device: str):
+    """Hold BLAS to ``AEROWARP_BLAS_THREADS`` threads (default 1) while CPU kernels may run."""
+    limit = 0 if str(device).startswith("cuda") else _positive_env("AEROWARP_BLAS_THREADS", 1, 0)
+    if limit == 0:
+        yield
+        return
+    global _blas_controller
+    if _blas_controller is None:
+        import scipy.linalg  # noqa: F401  (scipy's own OpenBLAS is loaded by then)
+        from threadpoolctl import ThreadpoolController
+        _blas_controller = ThreadpoolController()
+    with _blas_controller.limit(limits=limit, user_api="blas"):
+        yield
 
 
 def _executor(n: int) -> ThreadPoolExecutor:

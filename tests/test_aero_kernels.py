@@ -183,5 +183,30 @@ def test_cpu_threads_change_nothing(monkeypatch):
         for a, b in zip(results[0], other):
             np.testing.assert_array_equal(a, b)
     monkeypatch.setenv("AEROWARP_CPU_THREADS", "zero")
-    with pytest.raises(ValueError, match="AEROWARP_CPU_THREADS must be a positive integer"):
+    with pytest.raises(ValueError, match="AEROWARP_CPU_THREADS must be an integer >= 1"):
         aerowarp.bound_aic(lat)
+
+
+def test_blas_is_held_to_one_thread_inside_the_cpu_solvers(monkeypatch):
+    """OpenBLAS workers spinning after a call take the cores of the split CPU kernels:
+    inside aerowarp's CPU solvers BLAS runs on AEROWARP_BLAS_THREADS threads (default 1)."""
+    from threadpoolctl import threadpool_info
+
+    from aerowarp import _device
+
+    def blas_threads():
+        return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+    before = blas_threads()
+    with _device.blas_threads("cpu"):
+        assert set(blas_threads().values()) == {1}
+    assert blas_threads() == before
+    with _device.blas_threads("cuda:0"):          # the host of a GPU run keeps its BLAS threads
+        assert blas_threads() == before
+    monkeypatch.setenv("AEROWARP_BLAS_THREADS", "0")
+    with _device.blas_threads("cpu"):
+        assert blas_threads() == before
+    monkeypatch.setenv("AEROWARP_BLAS_THREADS", "-2")
+    with pytest.raises(ValueError, match="AEROWARP_BLAS_THREADS must be an integer >= 0"):
+        with _device.blas_threads("cpu"):
+            pass
