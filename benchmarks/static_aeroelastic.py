@@ -1,9 +1,11 @@
 """Benchmark of the static aeroelastic solution of the Pazy wing.
 
-One equilibrium at 50 m/s, 5 deg, M = 16, N = 60 (the lattice of the tests), and the 10-70 m/s
-sweep started from each previous speed: wall time, coupling iterations, time per iteration in
-the aerodynamics and the structure. Medians of repeated runs after a warm-up (Warp compiles its
-kernels and CasADi its element functions on first use). Run: ``python benchmarks/static_aeroelastic.py``.
+One equilibrium at 50 m/s, 5 deg, M = 16, N = 60 (the lattice of the tests) and N = 30 (SHARPy's
+AePW3 lattice, 16 x 30 per side), and the 10-70 m/s sweep at N = 60 started from each previous
+speed: wall time, coupling iterations, time per iteration in the aerodynamics and the structure.
+Medians of repeated runs after a warm-up (Warp compiles its kernels and CasADi its element
+functions on first use). The CPU kernels run on ``aerowarp._device.cpu_threads()`` threads.
+Run: ``python benchmarks/static_aeroelastic.py``.
 """
 
 from __future__ import annotations
@@ -17,10 +19,7 @@ import stability
 from stability.cli import STATIC_SPEEDS, static_sweep
 
 
-def main(repeat: int = 3, device: str = "cpu") -> None:
-    print(f"static aeroelastic benchmark: {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}, device {device}")
-    wing = stability.cases.pazy(skin=True)
+def one_solution(wing, repeat: int, device: str, label: str) -> None:
     stability.static_equilibrium(wing, velocity=50.0, alpha_deg=5.0, device=device)  # warm-up
     runs = []
     for _ in range(repeat):
@@ -30,10 +29,20 @@ def main(repeat: int = 3, device: str = "cpu") -> None:
     wall = statistics.median(r[0] for r in runs)
     eq = runs[0][1]
     n = eq.iterations  # aerodynamic solves timed: one per coupling iteration
+    print(f"{label:>28} {wall:8.3f} {eq.iterations:10d} {1e3 * eq.timings['aero'] / n:11.1f} "
+          f"{1e3 * eq.timings['structure'] / n:12.1f} {eq.tip_displacement[2]:8.4f}")
+
+
+def main(repeat: int = 5, device: str = "cpu") -> None:
+    from aerowarp._device import cpu_threads
+
+    print(f"static aeroelastic benchmark: {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}, device {device}, "
+          f"{cpu_threads()} CPU kernel threads, load average {os.getloadavg()[0]:.2f}")
     print(f"{'case':>28} {'wall s':>8} {'iterations':>10} {'aero ms/it':>11} {'struct ms/it':>12} {'tip z m':>8}")
-    print(f"{'50 m/s, 5 deg, 16x60':>28} {wall:8.3f} {eq.iterations:10d} "
-          f"{1e3 * eq.timings['aero'] / n:11.1f} {1e3 * eq.timings['structure'] / eq.iterations:12.1f} "
-          f"{eq.tip_displacement[2]:8.4f}")
+    wing = stability.cases.pazy(skin=True)
+    one_solution(wing, repeat, device, "50 m/s, 5 deg, 16x60")
+    one_solution(wing.replace(n_span=30), repeat, device, "50 m/s, 5 deg, 16x30")
     t = time.perf_counter()
     eqs = static_sweep(wing, STATIC_SPEEDS, 5.0, progress=False)
     sweep = time.perf_counter() - t

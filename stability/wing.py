@@ -116,7 +116,20 @@ class WingModel:
         return cls(beam, chord, elastic_axis, n_chord=n_chord, n_span=n_span, **kwargs)
 
     def replace(self, **changes) -> "WingModel":
-        """A copy with fields changed (``dataclasses.replace``)."""
+        """A copy with fields changed (``dataclasses.replace``).
+
+        A new spanwise lattice (``n_span``, ``spanwise_spacing``) carries the chord and twist
+        over, interpolated linearly in the span fraction, unless they are given too.
+        """
+        if "n_span" in changes or "spanwise_spacing" in changes:
+            stations = _span_fractions(changes.get("n_span", self.n_span),
+                                       changes.get("spanwise_spacing", self.spanwise_spacing))
+            old = self.span_fractions()
+            for name in ("chord", "twist_deg"):
+                if name not in changes:
+                    values = getattr(self, name)
+                    changes[name] = (values[0] if np.all(values == values[0])
+                                     else np.interp(stations, old, values))
         return dataclasses.replace(self, **changes)
 
     # ------------------------------------------------------------------ geometry
@@ -140,5 +153,9 @@ class WingModel:
 
     def span_fractions(self) -> np.ndarray:
         """(n_span + 1,) spanwise stations, fraction of the reference line's length from the root."""
-        u = np.linspace(0.0, 1.0, self.n_span + 1)
-        return u if self.spanwise_spacing == "uniform" else np.sin(0.5 * np.pi * u)
+        return _span_fractions(self.n_span, self.spanwise_spacing)
+
+
+def _span_fractions(n_span: int, spacing: str) -> np.ndarray:
+    u = np.linspace(0.0, 1.0, int(n_span) + 1)
+    return u if spacing == "uniform" else np.sin(0.5 * np.pi * u)

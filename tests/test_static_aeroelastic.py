@@ -168,3 +168,18 @@ def test_equilibrium_plot(tmp_path):
     ax = eq.plot()
     ax.figure.savefig(tmp_path / "eq.png")
     assert (tmp_path / "eq.png").stat().st_size > 10_000
+
+
+def test_wing_replace_carries_chord_and_twist_to_a_new_lattice():
+    """``wing.replace(n_span=...)`` (as in the README) resamples the per-station chord and twist."""
+    wing = stability.cases.pazy()
+    coarse = wing.replace(n_span=30)
+    assert coarse.n_span == 30 and coarse.chord.shape == (31,)
+    np.testing.assert_array_equal(coarse.chord, 0.1)         # Pazy: 0.1 m chord
+    twisted = wing.replace(twist_deg=np.linspace(0.0, 2.0, 61))
+    cosine = twisted.replace(n_span=30, spanwise_spacing="cosine")
+    np.testing.assert_allclose(cosine.twist_deg, 2.0 * cosine.span_fractions(), atol=1e-12)
+    given = wing.replace(n_span=30, chord=np.full(31, 0.2))
+    np.testing.assert_array_equal(given.chord, 0.2)
+    with pytest.raises(ValueError, match="coarser than the beam"):
+        wing.replace(n_span=10)
