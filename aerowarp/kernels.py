@@ -581,3 +581,110 @@ def grid_velocity_kernel(block: int):
         out[p] = out[p] + v + mirror(vm)
 
     return grid_velocity
+
+
+# ---------------------------------------------------------------------------- time marching
+# Kernels of the unsteady step's device path (aerowarp.unsteady): the wake convected with a
+# uniform stream without a velocity array, and the grid-walk induced velocity split over chunks
+# of the grid so that a few hundred target points still fill a GPU.
+
+
+@wp.kernel
+def shift_wake_uniform(old: wp.array2d(dtype=wp.vec3d), velocity: wp.vec3d, dt: wp.float64,
+                       trailing_edge: wp.array(dtype=wp.vec3d), out: wp.array2d(dtype=wp.vec3d)):
+    """:func:`shift_wake` with one velocity for every vertex (a prescribed wake).
+
+    ``out[0] = trailing_edge``, ``out[k + 1] = old[k] + dt * velocity``.  Launch over (K + 1, n + 1).
+    """
+    k, j = wp.tid()
+    if k == 0:
+        out[0, j] = trailing_edge[j]
+    else:
+        out[k, j] = old[k - 1, j] + dt * velocity
+
+
+@functools.cache
+def grid_velocity_chunks_kernel(block: int):
+    """:func:`grid_velocity_kernel` split over chunks of a grid, for a GPU.
+
+    ``kernel(points, rings, seg_gamma, symmetry, core2, rows, partial)`` writes to
+    ``partial[c, p]`` the velocity at point p of the segments of chunk c (images included);
+    :func:`add_chunk_sums` adds the chunks up.  Chunk ``c`` is the strip of ``block`` columns
+    ``c % n_strips`` (``n_strips = n // block + 1`` strips cover the n + 1 vertex columns) and
+    the vertex rows ``r0 = (c // n_strips) rows`` to ``r0 + rows - 1``: their spanwise segments
+    and the chordwise segments that end on them.  Launch over (n_chunks, n_points): the threads
+    of a warp then read the same vertices at the same time.  One grid-walk thread per point
+    (the CPU's kernel) leaves a GPU mostly idle for the few hundred collocation points of a wing.
+    """
+    nv = block + 1
+    vec_v = wp.types.vector(length=nv, dtype=wp.float64)
+
+    @wp.kernel(module="unique")
+    def grid_velocity_chunks(points: wp.array(dtype=wp.vec3d), rings: wp.array2d(dtype=wp.vec3d),
+                             seg_gamma: wp.array(dtype=wp.float64), symmetry: int,
+                             core2: wp.float64, rows: int, partial: wp.array2d(dtype=wp.vec3d)):
+        c, p = wp.tid()
+        m = rings.shape[0] - 1
+        n = rings.shape[1] - 1
+        n_strips = n / block + 1
+        j0 = (c % n_strips) * block
+        r0 = (c / n_strips) * rows
+        r1 = wp.min(r0 + rows, m + 1)
+        chord0 = (m + 1) * n
+        total = wp.vec3d(ZERO, ZERO, ZERO)
+        for image in range(1 + symmetry):
+            x = points[p]
+            if image == 1:
+                x = mirror(x)
+            v = wp.vec3d(ZERO, ZERO, ZERO)
+            rx = vec_v()
+            ry = vec_v()
+            rz = vec_v()
+            inv = vec_v()
+            for i in range(wp.max(r0 - 1, 0), r1):
+                sx = vec_v()
+                sy = vec_v()
+                sz = vec_v()
+                sinv = vec_v()
+                for jj in range(nv):
+                    r = x - rings[i, wp.min(j0 + jj, n)]
+                    sx[jj] = r[0]
+                    sy[jj] = r[1]
+                    sz[jj] = r[2]
+                    sinv[jj] = _inv_length(r, core2)
+                if i >= r0:
+                    for jj in range(block):
+                        j = j0 + jj
+                        if j < n:           # spanwise segment (i, j) -> (i, j + 1)
+                            g = seg_gamma[i * n + j]
+                            if g != ZERO:
+                                v = v + g * _velocity_inv(
+                                    wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj],
+                                    wp.vec3d(sx[jj + 1], sy[jj + 1], sz[jj + 1]), sinv[jj + 1],
+                                    core2)
+                        if i > 0 and j <= n:    # chordwise segment (i - 1, j) -> (i, j)
+                            g = seg_gamma[chord0 + (i - 1) * (n + 1) + j]
+                            if g != ZERO:
+                                v = v + g * _velocity_inv(
+                                    wp.vec3d(rx[jj], ry[jj], rz[jj]), inv[jj],
+                                    wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj], core2)
+                rx = sx
+                ry = sy
+                rz = sz
+                inv = sinv
+            if image == 1:
+                v = mirror(v)
+            total = total + v
+        partial[c, p] = total
+
+    return grid_velocity_chunks
+
+
+@wp.kernel
+def add_chunk_sums(partial: wp.array2d(dtype=wp.vec3d), out: wp.array(dtype=wp.vec3d)):
+    """``out[t] += sum over c of partial[c, t]``, in chunk order (deterministic).  Launch over points."""
+    t = wp.tid()
+    v = wp.vec3d(ZERO, ZERO, ZERO)
+    for c in range(partial.shape[0]):
+        v = v + partial[c, t]
+    out[t] = out[t] + v

@@ -2,16 +2,22 @@
 
 Each step (Katz & Plotkin 2001, sec. 13.8; Murua et al. 2012):
 
-1. the wake is convected (with the free stream, or with the local velocity for a free
+1. (:meth:`UnsteadyState.convect`) the wake is convected (with the free stream, or with the local velocity for a free
    wake) and a new first row is attached to the trailing edge; its rings take the
    trailing-edge circulation of the previous step, the last row leaves the wake;
-2. the bound circulation solves the no-penetration condition at the new collocation
+2. (:meth:`UnsteadyState.solve`, on the new geometry) the bound circulation solves the no-penetration condition at the new collocation
    points, with the wake, the free stream, the gust and the body's own velocity;
 3. forces: Kutta-Joukowski on every bound segment with the local velocity relative to
    the body, plus ``rho dGamma/dt`` times each ring's vector area (backward difference).
 
 The state lives on the device; the caller passes the new vertex positions and
-velocities each step, so a structural solver can be advanced alongside.
+velocities each step, so a structural solver can be advanced alongside.  The convection
+depends only on the state at the old time, so a strong coupling convects once per step and
+re-solves step 2-3 for each trial shape, rewinding with :meth:`UnsteadyState.snapshot` /
+:meth:`UnsteadyState.restore` (which also carry a run across a restart).  On a CUDA device the
+wake never leaves it (only a gust's velocity at the wake vertices of a free wake is evaluated
+on the host), and the induced velocities are summed over chunks of segments in parallel
+(kernels.grid_velocity_chunks_kernel) so that a few hundred collocation points fill the GPU.
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ from .influence import Wake, normalwash_matrix
 from .lattice import Lattice, collocation_points, ring_vertices
 from .steady import solve_with_wake, steady_wake
 
-__all__ = ["UnsteadyFlow", "UnsteadyState", "UnsteadyForces", "step"]
+__all__ = ["UnsteadyFlow", "UnsteadyState", "UnsteadySnapshot", "UnsteadyForces", "step"]
 
 
 @dataclass(frozen=True)
@@ -130,6 +136,51 @@ def _as_grids(values, lattice: Lattice, name: str) -> tuple:
     return values
 
 
+@dataclass(frozen=True)
+class UnsteadySnapshot:
+    """A copy of the step-dependent data of an :class:`UnsteadyState` (:meth:`UnsteadyState.snapshot`).
+
+    Attributes
+    ----------
+    time : float
+        Time (s) of the state.
+    n_steps : int
+        Steps the state had taken.
+    lattice : Lattice
+        Geometry at ``time``.
+    gamma_history : ndarray, shape (2, n_panels)
+        Bound circulation (m^2/s) of the last two steps, newest first.
+    wake_vertices : tuple, one (K + 1, N + 1, 3) array per surface
+        Wake ring vertices (m, G frame): host ndarrays, or Warp arrays on the state's device
+        (``on_device``).
+    wake_gamma : tuple, one (K, N) array per surface
+        Wake ring circulations (m^2/s), host or device as ``wake_vertices``.
+    convected : bool
+        Taken between :meth:`UnsteadyState.convect` and :meth:`UnsteadyState.solve`: the wake
+        is already at the new time, its first row not yet attached to the new trailing edge.
+    """
+
+    time: float
+    n_steps: int
+    lattice: Lattice
+    gamma_history: np.ndarray
+    wake_vertices: tuple
+    wake_gamma: tuple
+    convected: bool = False
+
+    @property
+    def on_device(self) -> bool:
+        """Whether the wake arrays are Warp arrays (a rewind point) rather than host arrays."""
+        return isinstance(self.wake_vertices[0], wp.array)
+
+    def wake(self) -> Wake:
+        """The wake as host arrays."""
+        if self.on_device:
+            return Wake(tuple(w.numpy() for w in self.wake_vertices),
+                        tuple(g.numpy() for g in self.wake_gamma))
+        return Wake(self.wake_vertices, self.wake_gamma)
+
+
 class UnsteadyState:
     """Circulation and wake of an unsteady run, held on a Warp device.
 
@@ -152,6 +203,8 @@ class UnsteadyState:
         Current time (s).
     lattice : Lattice
         Current geometry.
+    n_steps : int
+        Steps taken.
     """
 
     def __init__(self, lattice: Lattice, flow: UnsteadyFlow, device: str = "cpu",
@@ -177,19 +230,23 @@ class UnsteadyState:
         else:
             raise ValueError(f"initial must be 'rest' or 'steady', got {initial!r}")
         dev = self.device
+        self._cuda = wp.get_device(dev).is_cuda
         self._gamma_history = [gamma.copy(), gamma.copy()]  # newest first
         self._wake = [_device.vec3(w, dev) for w in wake_grids]
         self._wake_next = [wp.zeros_like(w) for w in self._wake]
         self._wake_gamma = [_device.scalars(g, dev) for g in wake_gamma]
         self._wake_gamma_next = [wp.zeros_like(g) for g in self._wake_gamma]
+        self._wake_velocity = [wp.zeros_like(w) for w in self._wake] if flow.free_wake else None
         self._gamma = [wp.zeros((m, n), dtype=wp.float64, device=dev) for m, n in lattice.shapes]
         self._zeros = [wp.zeros(n, dtype=wp.float64, device=dev) for _, n in lattice.shapes]
         self._bound = _forces.SegmentSet.allocate(lattice.shapes, dev)
         self._wake_set = _forces.SegmentSet.allocate([(k_rows, n) for _, n in lattice.shapes], dev)
         self._rings = [_device.vec3(r, dev) for r in lattice.rings]
         self._on_plane = [_device.root_on_plane(g, lattice.symmetry) for g in lattice.surfaces]
+        self._partials = {}
         self._lu_key = None
         self._lu = None
+        self._convected = False
         self._upload_gamma(gamma)
         self._fill_segments(shed_in_wake=True)
 
@@ -199,16 +256,179 @@ class UnsteadyState:
         """Bound circulation (n_panels,) m^2/s, flat panel ordering."""
         return self._gamma_history[0].copy()
 
+    @property
+    def convected(self) -> bool:
+        """True between :meth:`convect` and :meth:`solve`."""
+        return self._convected
+
     def wake(self) -> Wake:
         """The wake, copied to the host."""
         return Wake(tuple(w.numpy() for w in self._wake),
                     tuple(g.numpy() for g in self._wake_gamma))
+
+    # ------------------------------------------------------------------ snapshots
+    def snapshot(self, on_device: bool = False) -> UnsteadySnapshot:
+        """A copy of the current state to :meth:`restore` later.
+
+        Parameters
+        ----------
+        on_device : bool
+            Keep the wake's copy on the state's device (a rewind point within a run: no host
+            transfer of the wake) instead of copying it to the host (a checkpoint to save).
+        """
+        if on_device:
+            wake = tuple(wp.clone(w) for w in self._wake)
+            wake_gamma = tuple(wp.clone(g) for g in self._wake_gamma)
+        else:
+            wake = tuple(w.numpy().copy() for w in self._wake)
+            wake_gamma = tuple(g.numpy().copy() for g in self._wake_gamma)
+        return UnsteadySnapshot(self.time, self.n_steps, self.lattice,
+                                np.array(self._gamma_history), wake, wake_gamma,
+                                self._convected)
+
+    def restore(self, snapshot: UnsteadySnapshot) -> None:
+        """Return to ``snapshot`` (of this state, or of one with the same lattice shapes, wake
+        length and flow); the steps that follow repeat those after the snapshot bit for bit."""
+        if not isinstance(snapshot, UnsteadySnapshot):
+            raise TypeError(f"snapshot must be an UnsteadySnapshot, got {type(snapshot).__name__}")
+        if snapshot.lattice.shapes != self.lattice.shapes:
+            raise ValueError(f"snapshot lattice: expected panel shapes {self.lattice.shapes}, "
+                             f"got {snapshot.lattice.shapes}")
+        for k, (w, g) in enumerate(zip(snapshot.wake_vertices, snapshot.wake_gamma)):
+            expected = tuple(self._wake[k].shape) + (3,)
+            got = tuple(w.shape) + ((3,) if isinstance(w, wp.array) else ())
+            if got != expected or tuple(g.shape) != tuple(self._wake_gamma[k].shape):
+                raise ValueError(f"snapshot wake {k}: expected vertices {expected} and "
+                                 f"circulation {tuple(self._wake_gamma[k].shape)}, got {got} and "
+                                 f"{tuple(g.shape)}")
+        history = np.asarray(snapshot.gamma_history, dtype=np.float64)
+        if history.shape != (2, self.lattice.n_panels):
+            raise ValueError(f"snapshot gamma_history: expected shape (2, {self.lattice.n_panels}), "
+                             f"got {history.shape}")
+        for k in range(len(self._wake)):
+            if snapshot.on_device:
+                wp.copy(self._wake[k], snapshot.wake_vertices[k])
+                wp.copy(self._wake_gamma[k], snapshot.wake_gamma[k])
+            else:
+                self._wake[k].assign(np.ascontiguousarray(snapshot.wake_vertices[k],
+                                                          dtype=np.float64))
+                self._wake_gamma[k].assign(np.ascontiguousarray(snapshot.wake_gamma[k],
+                                                                dtype=np.float64))
+        self._gamma_history = [history[0].copy(), history[1].copy()]
+        self.lattice = snapshot.lattice
+        self.time = float(snapshot.time)
+        self.n_steps = int(snapshot.n_steps)
+        self._convected = bool(snapshot.convected)
+        self._upload_rings(self.lattice)
+        self._upload_gamma(self._gamma_history[0])
+        if not self._convected:
+            self._fill_segments(shed_in_wake=True)
+
+    # ------------------------------------------------------------------ the step
+    def convect(self) -> None:
+        """First half of a step: convect the wake from ``time`` to ``time + dt`` and shed the
+        trailing-edge circulation into its first row (whose vertices :meth:`solve` then attaches
+        to the new trailing edge).  Depends on the state at ``time`` only."""
+        if self._convected:
+            raise RuntimeError("the wake is already convected: solve() the step first")
+        flow = self.flow
+        dev = self.device
+        if flow.free_wake:
+            for k in range(len(self._wake)):
+                vel = self._wake_velocity[k]
+                if flow.gust is None:
+                    vel.fill_(wp.vec3d(*flow.free_stream))
+                else:
+                    points = self._wake[k].numpy().reshape(-1, 3)
+                    vel.assign(flow.external_velocity(points, self.time).reshape(vel.shape + (3,)))
+                self._add_induced(vel.flatten(), self._wake[k].flatten(),
+                                  [self._bound, self._wake_set])
+        for k, (m, n) in enumerate(self.lattice.shapes):
+            trailing_edge = self._rings[k][m]   # replaced by the new one in solve()
+            if flow.free_wake:
+                wp.launch(kernels.shift_wake, dim=self._wake[k].shape,
+                          inputs=[self._wake[k], self._wake_velocity[k], wp.float64(flow.dt),
+                                  trailing_edge],
+                          outputs=[self._wake_next[k]], device=dev)
+            else:
+                wp.launch(kernels.shift_wake_uniform, dim=self._wake[k].shape,
+                          inputs=[self._wake[k], wp.vec3d(*flow.free_stream), wp.float64(flow.dt),
+                                  trailing_edge],
+                          outputs=[self._wake_next[k]], device=dev)
+            wp.launch(kernels.shift_wake_gamma, dim=self._wake_gamma[k].shape,
+                      inputs=[self._wake_gamma[k], self._gamma[k][m - 1]],
+                      outputs=[self._wake_gamma_next[k]], device=dev)
+        self._wake, self._wake_next = self._wake_next, self._wake
+        self._wake_gamma, self._wake_gamma_next = self._wake_gamma_next, self._wake_gamma
+        self._convected = True
+
+    def solve(self, vertices=None, vertex_velocities=None) -> UnsteadyForces:
+        """Second half of a step (after :meth:`convect`): the new geometry, its bound circulation
+        and the loads at ``time + dt``.  See :func:`step` for the arguments."""
+        if not self._convected:
+            raise RuntimeError("convect() the wake before solve()")
+        flow = self.flow
+        dev = self.device
+        old = self.lattice
+        lat = old if vertices is None else old.with_vertices(_as_grids(vertices, old, "vertices"))
+        if vertex_velocities is None:
+            body = tuple(np.zeros_like(g) for g in lat.surfaces)
+        else:
+            body = _as_grids(vertex_velocities, lat, "vertex_velocities")
+        t_new = self.time + flow.dt
+        self.lattice = lat
+        self._upload_rings(lat)
+        # the wake's first row on the new trailing edge (the last ring row)
+        for k, (m, n) in enumerate(lat.shapes):
+            wp.copy(self._wake[k], self._rings[k], dest_offset=0, src_offset=m * (n + 1),
+                    count=n + 1)
+
+        # bound circulation from no penetration at the collocation points
+        self._fill_segments(shed_in_wake=False)
+        colloc = lat.collocation
+        body_colloc = np.concatenate([collocation_points(v).reshape(-1, 3) for v in body])
+        relative = flow.external_velocity(colloc, t_new) - body_colloc
+        relative += self._induced(colloc, [self._wake_set])
+        gamma = scipy.linalg.lu_solve(self._factor(lat),
+                                      -np.einsum("ij,ij->i", lat.normals, relative))
+        if not np.all(np.isfinite(gamma)):
+            raise np.linalg.LinAlgError(f"UVLM step at t = {t_new}: non-finite circulation")
+        previous, before = self._gamma_history
+        if flow.gamma_rate_order == 2 and self.n_steps >= 1:
+            rate = (3.0 * gamma - 4.0 * previous + before) / (2.0 * flow.dt)
+        else:
+            rate = (gamma - previous) / flow.dt
+        self._gamma_history = [gamma.copy(), previous]
+        self._upload_gamma(gamma)
+        self._fill_segments(shed_in_wake=True)
+
+        # loads: Joukowski with the velocity relative to the body, plus the unsteady term
+        mid = np.concatenate([_forces.segment_midpoints(r) for r in lat.rings])
+        body_mid = np.concatenate([_forces.segment_midpoints(ring_vertices(v)) for v in body])
+        vel_mid = _device.vec3(flow.external_velocity(mid, t_new) - body_mid, dev)
+        self._add_induced(vel_mid, _device.vec3(mid, dev), [self._bound, self._wake_set])
+        offsets = lat.panel_offsets
+        rate_dev = [_device.scalars(rate[offsets[k]:offsets[k + 1]].reshape(m, n), dev)
+                    for k, (m, n) in enumerate(lat.shapes)]
+        vertex_forces = _forces.bound_forces(lat, self._bound, self._rings, vel_mid, flow.density,
+                                             dev, dgamma_dt=rate_dev)
+        force, _ = _forces.totals(lat, vertex_forces, np.zeros(3))
+        self.time = t_new
+        self.n_steps += 1
+        self._convected = False
+        u = np.asarray(flow.free_stream) / flow.speed
+        lift_dir = np.array([-u[2], 0.0, u[0]]) / max(np.hypot(u[0], u[2]), 1e-300)
+        return UnsteadyForces(t_new, vertex_forces, force, float(force @ lift_dir), gamma)
 
     # ------------------------------------------------------------------ internals
     def _upload_gamma(self, gamma: np.ndarray):
         offsets = self.lattice.panel_offsets
         for k, (m, n) in enumerate(self.lattice.shapes):
             self._gamma[k].assign(gamma[offsets[k]:offsets[k + 1]].reshape(m, n))
+
+    def _upload_rings(self, lattice: Lattice):
+        for dst, r in zip(self._rings, lattice.rings):
+            dst.assign(np.ascontiguousarray(r, dtype=np.float64))
 
     def _fill_segments(self, shed_in_wake: bool):
         """Segments of the current bound rings and wake.
@@ -237,16 +457,73 @@ class UnsteadyState:
             self._lu_key = key
         return self._lu
 
+    def _induced(self, points: np.ndarray, sets) -> np.ndarray:
+        """Velocity (n, 3) m/s induced at host points by segment sets, as a host array."""
+        out = wp.zeros(points.shape[0], dtype=wp.vec3d, device=self.device)
+        self._add_induced(out, _device.vec3(points, self.device), sets)
+        return out.numpy()
 
-def _induced(state: UnsteadyState, points: np.ndarray, sets) -> np.ndarray:
-    out = wp.zeros(points.shape[0], dtype=wp.vec3d, device=state.device)
-    _forces.add_velocity(out, _device.vec3(points, state.device), sets, state.lattice,
-                         state.device)
-    return out.numpy()
+    def _add_induced(self, out: wp.array, points: wp.array, sets) -> None:
+        """``out += velocity induced at points by the segment sets`` (images included).
+
+        On the CPU the launch helper of ``_forces`` (a grid walk per point, split over the CPU
+        threads); on a GPU each point's sum is split over chunks of each grid
+        (kernels.grid_velocity_chunks_kernel), so that the few hundred collocation points of a
+        wing still fill the device, and the chunks are added in order (deterministic, no atomics).
+        """
+        if not self._cuda:
+            _forces.add_velocity(out, points, sets, self.lattice, self.device)
+            return
+        _add_grid_velocity_chunked(out, points, sets, self.lattice, self.device, self._partials)
+
+
+def _add_grid_velocity_chunked(out: wp.array, points: wp.array, sets, lattice: Lattice,
+                               device: str, partials: dict) -> None:
+    """The GPU path of :meth:`UnsteadyState._add_induced`; ``partials`` caches the buffers of the
+    chunk sums by shape.  Runs on any device (the CPU too, for the tests)."""
+    n_points = points.shape[0]
+    if n_points == 0:
+        return
+    core2 = wp.float64(lattice.core_radius ** 2)
+    symmetry = int(bool(lattice.symmetry))
+    block = _GPU_BLOCK
+    for s in sets:
+        for k, rings in enumerate(s.grids):
+            n_strips = (rings.shape[1] - 1) // block + 1
+            rows, n_row_chunks = _row_chunks(n_points * n_strips, rings.shape[0])
+            n_chunks = n_row_chunks * n_strips
+            partial = partials.get((n_chunks, n_points))
+            if partial is None:
+                partial = wp.empty((n_chunks, n_points), dtype=wp.vec3d, device=device)
+                partials[(n_chunks, n_points)] = partial
+            gamma = s.gamma[int(s.offsets[k]):int(s.offsets[k + 1])]
+            wp.launch(kernels.grid_velocity_chunks_kernel(block), dim=(n_chunks, n_points),
+                      inputs=[points, rings, gamma, symmetry, core2, int(rows)],
+                      outputs=[partial], device=device)
+            wp.launch(kernels.add_chunk_sums, dim=n_points, inputs=[partial], outputs=[out],
+                      device=device)
+
+
+#: Spanwise columns per strip of the chunked grid walk on a GPU.
+_GPU_BLOCK = 2
+#: Threads a GPU launch of the chunked grid walk aims at: a few waves of an H100
+#: (132 SMs x 2048 resident threads = 270 k).
+_GPU_THREADS = 1 << 19
+#: Fewest vertex rows per chunk: each chunk walks one row more than it counts.
+_MIN_ROWS = 8
+
+
+def _row_chunks(threads_per_row_chunk: int, n_rows: int) -> tuple[int, int]:
+    """(vertex rows per chunk, row chunks) of a grid of ``n_rows`` vertex rows."""
+    n_chunks = max(1, min(-(-_GPU_THREADS // threads_per_row_chunk), -(-n_rows // _MIN_ROWS)))
+    rows = -(-n_rows // n_chunks)
+    return rows, -(-n_rows // rows)
 
 
 def step(state: UnsteadyState, vertices=None, vertex_velocities=None) -> UnsteadyForces:
     """Advance ``state`` by one time step ``state.flow.dt`` (in place) and return the loads.
+
+    The same as ``state.convect()`` then ``state.solve(vertices, vertex_velocities)``.
 
     Parameters
     ----------
@@ -262,69 +539,10 @@ def step(state: UnsteadyState, vertices=None, vertex_velocities=None) -> Unstead
     UnsteadyForces
         Loads at the new time.
     """
-    flow = state.flow
-    dev = state.device
-    old = state.lattice
-    lat = old if vertices is None else old.with_vertices(_as_grids(vertices, old, "vertices"))
-    if vertex_velocities is None:
-        body = tuple(np.zeros_like(g) for g in lat.surfaces)
-    else:
-        body = _as_grids(vertex_velocities, lat, "vertex_velocities")
-    t_new = state.time + flow.dt
-
-    # 1. convect the wake of the old step and shed the old trailing-edge circulation
-    for k, (m, n) in enumerate(old.shapes):
-        wake_points = state._wake[k].numpy().reshape(-1, 3)
-        if flow.free_wake:
-            vel = flow.external_velocity(wake_points, state.time) + _induced(
-                state, wake_points, [state._bound, state._wake_set])
-        else:
-            vel = np.broadcast_to(np.asarray(flow.free_stream), wake_points.shape)
-        wp.launch(kernels.shift_wake, dim=state._wake[k].shape,
-                  inputs=[state._wake[k], _device.vec3(vel.reshape(state._wake[k].shape + (3,)),
-                                                       dev),
-                          wp.float64(flow.dt), _device.vec3(lat.rings[k][-1], dev)],
-                  outputs=[state._wake_next[k]], device=dev)
-        wp.launch(kernels.shift_wake_gamma, dim=state._wake_gamma[k].shape,
-                  inputs=[state._wake_gamma[k], state._gamma[k][m - 1]],
-                  outputs=[state._wake_gamma_next[k]], device=dev)
-    state._wake, state._wake_next = state._wake_next, state._wake
-    state._wake_gamma, state._wake_gamma_next = state._wake_gamma_next, state._wake_gamma
-    state.lattice = lat
-    state._rings = [_device.vec3(r, dev) for r in lat.rings]
-
-    # 2. bound circulation from no penetration at the collocation points
-    state._fill_segments(shed_in_wake=False)
-    colloc = lat.collocation
-    body_colloc = np.concatenate([collocation_points(v).reshape(-1, 3) for v in body])
-    relative = flow.external_velocity(colloc, t_new) - body_colloc
-    relative += _induced(state, colloc, [state._wake_set])
-    gamma = scipy.linalg.lu_solve(state._factor(lat), -np.einsum("ij,ij->i", lat.normals, relative))
-    if not np.all(np.isfinite(gamma)):
-        raise np.linalg.LinAlgError(f"UVLM step at t = {t_new}: non-finite circulation")
-    previous, before = state._gamma_history
-    if flow.gamma_rate_order == 2 and state.n_steps >= 1:
-        rate = (3.0 * gamma - 4.0 * previous + before) / (2.0 * flow.dt)
-    else:
-        rate = (gamma - previous) / flow.dt
-    state._gamma_history = [gamma.copy(), previous]
-    state._upload_gamma(gamma)
-    state._fill_segments(shed_in_wake=True)
-
-    # 3. loads: Joukowski with the velocity relative to the body, plus the unsteady term
-    mid = np.concatenate([_forces.segment_midpoints(r) for r in lat.rings])
-    body_mid = np.concatenate([_forces.segment_midpoints(ring_vertices(v)) for v in body])
-    vel_mid = _device.vec3(flow.external_velocity(mid, t_new) - body_mid, dev)
-    _forces.add_velocity(vel_mid, _device.vec3(mid, dev), [state._bound, state._wake_set], lat,
-                         dev)
-    offsets = lat.panel_offsets
-    rate_dev = [_device.scalars(rate[offsets[k]:offsets[k + 1]].reshape(m, n), dev)
-                for k, (m, n) in enumerate(lat.shapes)]
-    vertex_forces = _forces.bound_forces(lat, state._bound, state._rings, vel_mid, flow.density,
-                                         dev, dgamma_dt=rate_dev)
-    force, _ = _forces.totals(lat, vertex_forces, np.zeros(3))
-    state.time = t_new
-    state.n_steps += 1
-    u = np.asarray(flow.free_stream) / flow.speed
-    lift_dir = np.array([-u[2], 0.0, u[0]]) / max(np.hypot(u[0], u[2]), 1e-300)
-    return UnsteadyForces(t_new, vertex_forces, force, float(force @ lift_dir), gamma)
+    # the arguments are checked before the wake moves
+    if vertices is not None:
+        _as_grids(vertices, state.lattice, "vertices")
+    if vertex_velocities is not None:
+        _as_grids(vertex_velocities, state.lattice, "vertex_velocities")
+    state.convect()
+    return state.solve(vertices, vertex_velocities)

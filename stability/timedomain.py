@@ -13,7 +13,9 @@ marches, per step ``t_n -> t_n+1``:
    (frozen over the structural step) and one generalised-alpha step of the nonlinear beam;
 4. strong coupling: back to 1 with the new structural answer (Aitken's dynamic relaxation,
    Kuettler & Wall 2008) until the change of the degrees of freedom is below ``tol`` times their
-   size; the UVLM state is rewound to ``t_n`` before each pass. Loose coupling: one pass.
+   size. The wake is convected once per step (``UnsteadyState.convect``: it depends on the state at
+   ``t_n`` only) and each pass re-solves the circulation on its shape from that rewind point
+   (``UnsteadyState.snapshot`` / ``restore``, on the device). Loose coupling: one pass.
 
 The lower-level :class:`AeroelasticStepper` does one step per call and saves / restores its
 state (:class:`Checkpoint`) so that a resumed run repeats the same history bit for bit on the CPU.
@@ -27,7 +29,6 @@ import time as _time
 from dataclasses import dataclass, field
 
 import numpy as np
-import warp as wp
 
 import aerowarp
 import structures as st
@@ -110,48 +111,6 @@ class CouplingSettings:
             raise ValueError(f"atol must be non-negative, got {self.atol}")
         if int(self.max_subiterations) != self.max_subiterations or self.max_subiterations < 1:
             raise ValueError(f"max_subiterations must be a positive integer, got {self.max_subiterations}")
-
-
-# ---------------------------------------------------------------------------- UVLM state copies
-# aerowarp.UnsteadyState advances in place; the strong coupling rewinds it to the start of the
-# step before each pass, and a checkpoint stores it. These helpers read its fields (see the report:
-# a public UnsteadyState.snapshot()/restore() in aerowarp would replace them).
-class _DeviceBackup:
-    """Copies of an UnsteadyState's step-dependent fields kept on its device."""
-
-    def __init__(self, aero: aerowarp.UnsteadyState):
-        self.wake = [wp.clone(w) for w in aero._wake]
-        self.wake_gamma = [wp.clone(g) for g in aero._wake_gamma]
-        self.save(aero)
-
-    def save(self, aero):
-        for dst, src in zip(self.wake, aero._wake):
-            wp.copy(dst, src)
-        for dst, src in zip(self.wake_gamma, aero._wake_gamma):
-            wp.copy(dst, src)
-        self.gamma_history = [g.copy() for g in aero._gamma_history]
-        self.lattice = aero.lattice
-        self.time = aero.time
-        self.n_steps = aero.n_steps
-
-    def restore(self, aero):
-        for dst, src in zip(aero._wake, self.wake):
-            wp.copy(dst, src)
-        for dst, src in zip(aero._wake_gamma, self.wake_gamma):
-            wp.copy(dst, src)
-        _set_aero(aero, self.lattice, self.gamma_history, self.time, self.n_steps)
-
-
-def _set_aero(aero, lattice, gamma_history, time, n_steps):
-    from aerowarp import _device
-
-    aero._gamma_history = [np.array(g, dtype=np.float64) for g in gamma_history]
-    aero.lattice = lattice
-    aero._rings = [_device.vec3(r, aero.device) for r in lattice.rings]
-    aero.time = float(time)
-    aero.n_steps = int(n_steps)
-    aero._upload_gamma(aero._gamma_history[0])
-    aero._fill_segments(shed_in_wake=True)
 
 
 # ---------------------------------------------------------------------------- checkpoint
@@ -285,9 +244,6 @@ class AeroelasticStepper:
         self._loads_generalized = generalized
         self.n_steps = 0
         self._omega = 1.0
-        self._backup = _DeviceBackup(self.aero)
-        self._prescribed_flow = dataclasses.replace(self.flow, free_wake=False)
-        self._convected = None
 
     def _steady_finite_wake(self, q):
         """Lattice and generalised aero forces (n_dof,) of the steady flow with the run's wake on
@@ -330,27 +286,27 @@ class AeroelasticStepper:
 
     def checkpoint(self) -> Checkpoint:
         """The current state, copied to the host."""
-        wake = self.aero.wake()
+        aero = self.aero.snapshot()
         s = self.beam_state
         return Checkpoint(self.n_steps, s.time, s.q.copy(), s.qd.copy(), s.qdd.copy(), s.accel.copy(),
-                          self._loads_generalized.copy(), self.aero.lattice.surfaces[0].copy(),
-                          wake.vertices[0].copy(), wake.gamma[0].copy(),
-                          np.array(self.aero._gamma_history), self.aero.n_steps, self._omega)
+                          self._loads_generalized.copy(), aero.lattice.surfaces[0].copy(),
+                          aero.wake_vertices[0], aero.wake_gamma[0], aero.gamma_history, aero.n_steps,
+                          self._omega)
 
     def restore(self, checkpoint: Checkpoint) -> None:
         """Continue from ``checkpoint`` (of a stepper built with the same wing and settings)."""
         c = checkpoint
         if c.q.shape != (self.beam.n_dof,) or c.vertices.shape != self._lattice0.surfaces[0].shape:
             raise ValueError("checkpoint does not belong to this wing")
-        if c.wake.shape != tuple(self.aero._wake[0].shape) + (3,):
+        if c.wake.shape[0] != self.flow.n_wake + 1:
             raise ValueError(f"checkpoint wake {c.wake.shape[0] - 1} rows, this run has {self.flow.n_wake}")
+        lattice = self._lattice0.with_vertices((np.array(c.vertices),))
+        self.aero.restore(aerowarp.unsteady.UnsteadySnapshot(
+            time=c.time, n_steps=c.aero_steps, lattice=lattice, gamma_history=np.array(c.gamma_history),
+            wake_vertices=(np.array(c.wake),), wake_gamma=(np.array(c.wake_gamma),)))
         loads = st.Loads(generalized=c.loads_generalized) + self._extra
         self.beam_state = st.BeamState(self.beam, c.q, c.qd, c.qdd, loads=loads, time=c.time, accel=c.accel)
         self._loads_generalized = np.array(c.loads_generalized, dtype=float)
-        self.aero._wake[0].assign(np.ascontiguousarray(c.wake))
-        self.aero._wake_gamma[0].assign(np.ascontiguousarray(c.wake_gamma))
-        lattice = self._lattice0.with_vertices((np.array(c.vertices),))
-        _set_aero(self.aero, lattice, list(c.gamma_history), c.time, c.aero_steps)
         self.n_steps = int(c.step)
         self._omega = float(c.omega)
 
@@ -379,23 +335,11 @@ class AeroelasticStepper:
         vertices = self.strips.vertices(shape)
         velocities = (J @ v1).reshape(vertices.shape)
         t0 = _time.perf_counter()
-        forces = aerowarp.step(self.aero, vertices, velocities)
+        forces = self.aero.solve(vertices, velocities)
         t1 = _time.perf_counter()
         generalized = J.T @ self.strips.ring_transpose(forces.vertex_forces[0]).ravel()
         self.timings["aero"] += t1 - t0
         return forces, generalized
-
-    def _reuse_convection(self):
-        """Later passes of a free-wake step: the wake's convection depends only on the state at
-        ``t_n``, so the first pass's convected rows are reused. The rewound wake is set to those
-        rows minus the free stream's step and convected with the free stream (the same positions
-        to round-off), which skips the wake-on-wake induction of every pass after the first."""
-        shift = np.asarray(self.flow.free_stream) * self.dt
-        for w, rows in zip(self.aero._wake, self._convected):
-            pre = w.numpy()
-            pre[:-1] = rows - shift
-            w.assign(pre)
-        self.aero.flow = self._prescribed_flow
 
     # ------------------------------------------------------------------ step
     def step(self) -> StepResult:
@@ -404,22 +348,20 @@ class AeroelasticStepper:
         aero_before, struct_before = self.timings["aero"], self.timings["structure"]
         free = self._free
         strong = self.settings.coupling == "strong"
-        self._backup.save(self.aero)
+        # the wake's convection depends on the state at t_n only: once per step, then every pass
+        # solves its own shape from this rewind point (kept on the device)
+        t0 = _time.perf_counter()
+        self.aero.convect()
+        self.timings["aero"] += _time.perf_counter() - t0
+        convected = self.aero.snapshot(on_device=True)
         q_pred = self._predict()
         history: list[float] = []
         res_old = None
         omega = self._omega
         for it in range(1, self.settings.max_subiterations + 1):
             if it > 1:
-                self._backup.restore(self.aero)
-                if self.flow.free_wake:
-                    self._reuse_convection()
-            try:
-                forces, generalized = self._aero_pass(q_pred)
-            finally:
-                self.aero.flow = self.flow
-            if it == 1 and self.flow.free_wake and strong:
-                self._convected = [w.numpy()[1:] for w in self.aero._wake]
+                self.aero.restore(convected)
+            forces, generalized = self._aero_pass(q_pred)
             loads = st.Loads(generalized=generalized) + self._extra
             t0 = _time.perf_counter()
             try:

@@ -9,6 +9,7 @@ functions (tests/_aero_helpers.py), and Theodorsen's harmonic lift.
 
 import numpy as np
 import pytest
+import warp as wp
 
 import aerowarp
 from _aero_helpers import (DEVICES, harmonic_amplitude, kussner_exact, sears, theodorsen,
@@ -256,3 +257,116 @@ def test_flow_settings_are_validated():
         aerowarp.step(state, np.zeros((3, 4, 3)))
     with pytest.raises(ValueError, match="initial must be 'rest' or 'steady'"):
         aerowarp.UnsteadyState(lat, flow, initial="warm")
+
+
+# ------------------------------------------------------------------ snapshots, the device path
+def _moving_run(state, n, start=0):
+    """Steps ``start + 1 .. start + n`` of a heave growing along the span (0.02 m at the root,
+    0.06 m at the 2 m tip, 15 rad/s) of the lattice of :func:`_heaving_state`."""
+    base = _heaving_state.grid
+    shape = np.array([0.0, 0.0, 1.0]) * (1 + base[..., 1:2])
+    out = []
+    for s in range(start, start + n):
+        t = (s + 1) * state.flow.dt
+        out.append(aerowarp.step(state, base + 0.02 * np.sin(15 * t) * shape,
+                                 0.3 * np.cos(15 * t) * shape))
+    return out
+
+
+def _heaving_state(device="cpu", free_wake=True, gust=None):
+    lat = aerowarp.Lattice.rectangular(semi_span=2.0, chord=1.0, n_chord=3, n_span=5,
+                                       symmetry=True)
+    _heaving_state.grid = lat.surfaces[0]
+    flow = aerowarp.UnsteadyFlow(free_stream=aerowarp.free_stream(10.0, 4.0), density=1.2,
+                                 dt=0.1 / 3, n_wake=15, free_wake=free_wake, gust=gust)
+    return aerowarp.UnsteadyState(lat, flow, device=device, initial="steady")
+
+
+@pytest.mark.parametrize("on_device", [False, True])
+def test_snapshot_restore_repeats_the_steps_bit_for_bit(on_device):
+    """Free wake with a gust: 4 steps, a snapshot, 4 more; restored from the snapshot (into a
+    fresh state for a host snapshot), the last 4 steps repeat exactly."""
+    gust = aerowarp.OneMinusCosineGust(length=2.0, amplitude=0.5, x0=-0.5)
+    state = _heaving_state(gust=gust)
+    _moving_run(state, 4)
+    snap = state.snapshot(on_device=on_device)
+    assert snap.on_device == on_device and snap.n_steps == 4 and not snap.convected
+    straight = _moving_run(state, 4, start=4)
+    other = state if on_device else _heaving_state(gust=gust)
+    other.restore(snap)
+    assert other.time == snap.time and other.n_steps == 4
+    resumed = _moving_run(other, 4, start=4)
+    for a, b in zip(straight, resumed):
+        np.testing.assert_array_equal(a.gamma, b.gamma)
+        np.testing.assert_array_equal(a.vertex_forces[0], b.vertex_forces[0])
+    np.testing.assert_array_equal(state.wake().vertices[0], other.wake().vertices[0])
+
+
+def test_convect_then_solve_is_a_step_and_a_rewind_point():
+    """``step`` = ``convect`` + ``solve``; a device snapshot taken after ``convect`` lets one step
+    be solved again on another shape (the strong coupling's passes) with the same wake."""
+    a, b = _heaving_state(), _heaving_state()
+    _moving_run(a, 2)
+    _moving_run(b, 2)
+    x = _heaving_state.grid + np.array([0.0, 0.0, 0.01])
+    ref = aerowarp.step(a, x)
+    b.convect()
+    assert b.convected
+    with pytest.raises(RuntimeError, match="already convected"):
+        b.convect()
+    point = b.snapshot(on_device=True)
+    assert point.convected
+    b.solve(x + 0.05)                     # a trial shape
+    b.restore(point)
+    again = b.solve(x)
+    np.testing.assert_array_equal(again.gamma, ref.gamma)
+    np.testing.assert_array_equal(b.wake().vertices[0], a.wake().vertices[0])
+    with pytest.raises(RuntimeError, match="convect"):
+        b.solve(x)
+    with pytest.raises(ValueError, match="snapshot wake 0"):
+        _heaving_state().restore(aerowarp.unsteady.UnsteadySnapshot(
+            point.time, 2, point.lattice, point.gamma_history, (np.zeros((4, 6, 3)),),
+            (np.zeros((3, 5)),)))
+
+
+def test_chunked_grid_velocity_matches_the_grid_walk():
+    """The GPU path's chunked grid walk (run here on the CPU, with row chunks forced down to the
+    fewest rows) against the launch helper: the same sums in another order, 1e-14."""
+    from aerowarp import _forces, unsteady
+
+    state = _heaving_state()
+    _moving_run(state, 6)
+    rng = np.random.default_rng(1)
+    pts = np.concatenate([state.lattice.collocation, rng.normal(size=(40, 3)),
+                          state.wake().vertices[0].reshape(-1, 3)])
+    points = wp.array(pts, dtype=wp.vec3d)
+    sets = [state._bound, state._wake_set]
+    ref = wp.zeros(len(pts), dtype=wp.vec3d)
+    _forces.add_velocity(ref, points, sets, state.lattice, "cpu")
+    for threads in (unsteady._GPU_THREADS, 10):
+        got = wp.zeros(len(pts), dtype=wp.vec3d)
+        old, unsteady._GPU_THREADS = unsteady._GPU_THREADS, threads
+        try:
+            unsteady._add_grid_velocity_chunked(got, points, sets, state.lattice, "cpu", {})
+        finally:
+            unsteady._GPU_THREADS = old
+        scale = np.abs(ref.numpy()).max()
+        np.testing.assert_allclose(got.numpy(), ref.numpy(), rtol=0, atol=1e-14 * scale)
+
+
+@pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")
+@pytest.mark.parametrize("free_wake", [False, True])
+def test_gpu_step_matches_the_cpu(free_wake):
+    """The device path (chunked sums, GPU reciprocals) against the CPU over 8 heaving steps with
+    a gust: circulation and forces within 1e-10 of their size (round-off of the 1e-16 kind,
+    grown by the free wake's feedback)."""
+    gust = aerowarp.OneMinusCosineGust(length=2.0, amplitude=0.5, x0=-0.5)
+    runs = []
+    for device in ("cpu", "cuda:0"):
+        state = _heaving_state(device, free_wake=free_wake, gust=gust)
+        runs.append((_moving_run(state, 8), state.wake().vertices[0]))
+    (cpu, wake_c), (gpu, wake_g) = runs
+    for a, b in zip(cpu, gpu):
+        np.testing.assert_allclose(b.gamma, a.gamma, rtol=0, atol=1e-10 * np.abs(a.gamma).max())
+        np.testing.assert_allclose(b.force, a.force, rtol=0, atol=1e-10 * np.abs(a.force).max())
+    np.testing.assert_allclose(wake_g, wake_c, rtol=0, atol=1e-10)

@@ -285,3 +285,43 @@ def test_growth_above_flutter_matches_the_unstable_eigenvalue(pazy_small):
     late = centres >= 0.2
     rate = np.polyfit(centres[late], np.log(amps[late]), 1)[0]
     assert rate == pytest.approx(unstable.real, rel=0.05)
+
+
+# ------------------------------------------------------------------ below flutter: decay rate
+def _matrix_pencil(y, dt, order):
+    """Continuous-time poles (1/s) of the ``order`` strongest damped exponentials in the samples
+    ``y`` (step ``dt``): the matrix-pencil method (Hua & Sarkar 1990) on a Hankel matrix of
+    pencil parameter ``len(y) // 3``, truncated to ``order`` singular vectors."""
+    L = len(y) // 3
+    hankel = np.array([y[i:i + L + 1] for i in range(len(y) - L)])
+    v = np.linalg.svd(hankel, full_matrices=False)[2][:order].T
+    z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:]).astype(complex)
+    return np.log(z) / dt
+
+
+def test_decay_below_flutter_matches_the_least_damped_eigenvalue(pazy_small):
+    """Pazy M = 8, N = 15, 4-chord wake, 0 deg, 52 m/s (the linear onset is at 60.5 m/s). The linear
+    analysis (``linear_model``, deformed=False) gives, below 100 Hz and aerodynamically damped,
+    -9.5 + 27.7i (4.4 Hz, first bending), -11.3 + 192.5i (30.6 Hz), -2.27 + 244.5i (38.9 Hz, the
+    flutter mode, least damped), -6.0 + 555i (88 Hz), and an in-plane mode at 113 Hz with no
+    aerodynamic damping (real part below 1e-6: the flat wing's lift does not couple it, so the
+    vertical pulse does not excite it). After a 3 ms uniform pulse of 0.1 % U, the matrix pencil of
+    order 24 on the nonlinear tip response from 0.03 to 0.15 s finds the least-damped pole at
+    -2.2742 + 244.504i against -2.2741 + 244.504i (within 1e-4). Tolerances: 1 % on the
+    decay rate and 0.1 % on the frequency: at other fit orders (16) and windows the pencil
+    scatters by up to 2 % in the rate (the partner mode at 30.6 Hz decays only 5 times faster
+    and leaks into short records), so the fixed fit is held a little looser than it lands."""
+    speed = 52.0
+    lam = stability.linear_model(pazy_small, speed, 1.225, 0.0, deformed=False).system.eigenvalues
+    lam = lam[np.isfinite(lam) & (lam.imag > 1) & (lam.imag < 2 * np.pi * 100) & (lam.real < -1e-3)]
+    least = lam[np.argmax(lam.real)]
+    assert -3.0 < least.real < -1.5 and 2 * np.pi * 37 < least.imag < 2 * np.pi * 41
+    gust = UniformPulse(amplitude=1e-3 * speed, duration=0.003)
+    stepper = AeroelasticStepper(pazy_small, speed, 1.225, 0.0, gust, CouplingSettings(rho_inf=1.0, tol=1e-8))
+    n = int(round(0.15 / stepper.dt))
+    z = np.array([0.0] + [stepper.step().beam_state.tip_displacement[2] for _ in range(n)])
+    t = np.arange(n + 1) * stepper.dt
+    poles = _matrix_pencil(z[t >= 0.03], stepper.dt, 24)
+    found = poles[np.argmin(np.abs(poles - least))]
+    assert found.real == pytest.approx(least.real, rel=0.01)
+    assert found.imag == pytest.approx(least.imag, rel=1e-3)
