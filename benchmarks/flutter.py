@@ -1,13 +1,14 @@
 """Benchmark of the flutter analysis of the Pazy wing (skin on, M = 16, N = 30, 10-chord wake,
-16 modes, Krylov order 4 at reduced frequencies 0, 0.4, 1.2).
+16 modes, Krylov order 4 at reduced frequencies 0, 0.4, 1.2, then balanced truncation at 1e-5).
 
 1. Per-speed wall time of the deformed analysis at 5 deg, split by stage: static equilibrium
    (from the previous speed), structural linearisation, linear UVLM and its projection, Krylov
-   reduction, coupling, eigenvalues (medians over a few speeds).
+   reduction, balanced truncation, coupling, eigenvalues (medians over a few speeds).
 2. The deformed sweep 10-90 m/s in 1 m/s steps at 5 deg (``--sweep``; minutes).
 3. The straight-wing analysis: one linearisation, then 81 speeds rescaled.
 
-Run: ``python benchmarks/flutter.py [--sweep]``.
+Run: ``python benchmarks/flutter.py [--sweep]`` (``OPENBLAS_NUM_THREADS=1`` on a 2-core machine:
+OpenBLAS's threads slow LAPACK's small dense factorisations there).
 """
 
 from __future__ import annotations
@@ -29,7 +30,8 @@ def main() -> None:
     parser.add_argument("--sweep", action="store_true", help="also time the 81-speed deformed sweep")
     args = parser.parse_args()
     print(f"flutter benchmark: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"{time.strftime('%Y-%m-%d')}")
+          f"{time.strftime('%Y-%m-%d %H:%M')}, OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, "
+          f"load {os.getloadavg()[0]:.2f}")
     wing = stability.cases.pazy(skin=True, n_span=30)
     linear_model(wing, 40.0, alpha_deg=5.0)  # warm-up: kernels and element functions
     stages, eq = [], None
@@ -41,15 +43,18 @@ def main() -> None:
         t2 = time.perf_counter()
         eq = model.equilibrium
         stages.append(dict(model.timings, eigenvalues=t2 - t1, total=t2 - t))
-    print(f"deformed analysis per speed, 5 deg (median of {len(stages)}; aero states of the ROM: "
-          f"{model.rom.n_states}, coupled states {model.system.A.shape[0]}):")
-    for key in ("equilibrium", "structure", "uvlm", "reduction", "coupling", "eigenvalues", "total"):
+    print(f"deformed analysis per speed, 5 deg (median of {len(stages)}; aero states: Krylov "
+          f"{model.rom.krylov_states or model.rom.n_states}, balanced {model.rom.n_states}; coupled states "
+          f"{model.system.A.shape[0]}):")
+    for key in ("equilibrium", "structure", "uvlm", "reduction", "balancing", "coupling", "eigenvalues", "total"):
         print(f"  {key:>12}: {statistics.median(s[key] for s in stages):7.3f} s")
     speeds = np.arange(10.0, 90.5, 1.0)
     t = time.perf_counter()
     res = stability.flutter_sweep(wing, speeds, alpha_deg=0.0, deformed=False, n_modes=16)
     straight = time.perf_counter() - t
-    print(f"straight wing, one linearisation + {speeds.size} speeds: {straight:.2f} s; {res.summary()}")
+    lin = res.settings["linearisation_timings"]
+    print(f"straight wing, one linearisation ({sum(lin.values()):.2f} s) + {speeds.size} speeds: "
+          f"{straight:.2f} s; {res.summary()}")
     if args.sweep:
         t = time.perf_counter()
         res = stability.flutter_sweep(wing, speeds, alpha_deg=5.0, deformed=True, n_modes=16)

@@ -21,12 +21,13 @@ import structures as st
 
 from .flutter import FlutterResult, find_events, select_structural_modes, track_modes
 from .linear import ModalStructure
-from .reduction import krylov_reduce
+from .reduction import balanced_truncation, krylov_reduce
 from .static import StaticEquilibrium, _check_conditions, _strips, static_equilibrium
 from .statespace import AeroelasticSystem, couple
 from .wing import WingModel
 
-__all__ = ["LinearModel", "linear_model", "linear_system", "flutter_sweep", "rescaled"]
+__all__ = ["LinearModel", "linear_model", "linear_system", "flutter_sweep", "rescaled",
+           "convected_gust_maps", "ConvectedGustSystem"]
 
 log = logging.getLogger(__name__)
 
@@ -37,7 +38,9 @@ class LinearModel:
 
     system : the coupled AeroelasticSystem. structure : ModalStructure. rom : the reduced aero
     model. equilibrium : the StaticEquilibrium (None for ``deformed=False``). timings : seconds
-    per stage ("equilibrium", "structure", "uvlm", "reduction", "coupling").
+    per stage ("equilibrium", "structure", "uvlm", "reduction" (Krylov), "balancing",
+    "coupling"). gust_reference : (3,) m, G, the point whose gust velocity is the input
+    ``gust_w`` (None for a uniform gust input).
     """
 
     system: AeroelasticSystem
@@ -47,6 +50,7 @@ class LinearModel:
     velocity: float
     tip_deflection: float
     timings: dict = field(default_factory=dict)
+    gust_reference: np.ndarray | None = None
 
 
 def _gust_map(n_vertices: int) -> np.ndarray:
@@ -54,6 +58,131 @@ def _gust_map(n_vertices: int) -> np.ndarray:
     out = np.zeros((3 * n_vertices, 1))
     out[2::3, 0] = 1.0
     return out
+
+
+def convected_gust_maps(lattice: aerowarp.Lattice, step_length: float, reference=None) -> np.ndarray:
+    """Vertex gust velocities of a vertical gust convected downstream, per delayed sample.
+
+    A frozen gust moving with the stream reaches a point at ``x`` the time ``(x - x_ref) / V``
+    after the reference point ``x_ref``. In steps of ``dt`` that is ``d = (x - x_ref) / (V dt)``,
+    ``V dt = step_length`` (m, one chordwise panel for the linear UVLM's default step). The gust
+    at a vertex at step k is the reference's gust ``g`` at the fractional delay ``d``, linearly
+    interpolated between the samples ``g[k - n]`` and ``g[k - n - 1]`` (``n = floor(d)``); a
+    vertex slightly upstream of the reference (``-1 < d < 0``, e.g. by twist) extrapolates from
+    ``g[k]`` and ``g[k - 1]``.
+
+    Parameters
+    ----------
+    lattice : the lattice (its vertices in the linear UVLM's input order).
+    step_length : m, the distance the stream travels in one step.
+    reference : (3,) m, G frame; default the root leading edge (vertex (0, 0) of the first
+        surface).
+
+    Returns
+    -------
+    (3 n_v, n_delays + 1): column j the vertex velocities (z components, m/s) per unit gust
+    velocity at the reference j steps earlier.
+    """
+    x = np.concatenate([g.reshape(-1, 3)[:, 0] for g in lattice.surfaces])
+    x_ref = float(lattice.surfaces[0][0, 0, 0] if reference is None else np.asarray(reference)[0])
+    if not step_length > 0:
+        raise ValueError(f"step_length must be positive, got {step_length}")
+    d = (x - x_ref) / step_length
+    if d.min() <= -1.0:
+        raise ValueError(f"the gust reference x = {x_ref:g} m lies {-d.min() * step_length:g} m "
+                         f"downstream of the lattice's most upstream vertex (at most one step allowed)")
+    n = np.maximum(np.floor(d).astype(int), 0)
+    f = d - n
+    out = np.zeros((3 * x.size, int(n.max()) + 2))
+    rows = 3 * np.arange(x.size) + 2
+    np.add.at(out, (rows, n), 1.0 - f)
+    np.add.at(out, (rows, n + 1), f)
+    if not np.any(out[:, -1]):
+        out = out[:, :-1]
+    return out
+
+
+class _DelayedOperator:
+    """``A_c = [[A, B_r], [0, S]]``: the aero state matrix with the delay line of the gust
+    samples ``r_j = g[k - j]`` (j = 1 .. n_d; ``S`` shifts them by one, ``r_1`` takes the input)."""
+
+    def __init__(self, A, B_delayed: np.ndarray):
+        self.inner = A
+        self.B_delayed = B_delayed
+        self.n_inner = B_delayed.shape[0]
+        self.n_delay = B_delayed.shape[1]
+        self.n_states = self.n_inner + self.n_delay
+        self.shape = (self.n_states, self.n_states)
+
+    def __matmul__(self, x):
+        x = np.asarray(x)
+        vector = x.ndim == 1
+        x = x[:, None] if vector else x
+        xa, r = x[:self.n_inner], x[self.n_inner:]
+        out = np.empty_like(x, dtype=np.result_type(x, np.float64))
+        out[:self.n_inner] = np.asarray(self.inner @ xa) + self.B_delayed @ r
+        if self.n_delay:
+            out[self.n_inner] = 0.0
+            out[self.n_inner + 1:] = r[:-1]
+        return out[:, 0] if vector else out
+
+
+class ConvectedGustSystem:
+    """The projected linear UVLM driven by one convected gust: a delay line of its samples.
+
+    ``system`` has the inputs ``[structural (p_s), g_0 .. g_nd]`` with ``g_j`` the reference
+    gust of j steps ago (the columns of :func:`convected_gust_maps`). Here the inputs are
+    ``[structural, g]`` with ``g`` the gust velocity at the reference point now, and the past
+    samples ``r_j = g[k - j]`` are states::
+
+        x[k+1] = A x[k] + B_s s[k] + B_0 g[k] + sum_j B_j r_j[k],   r_1[k+1] = g[k],  r_j[k+1] = r_{j-1}[k]
+        y[k]   = C x[k] + D_s s[k] + D_0 g[k] + sum_j D_j r_j[k]
+
+    It offers what :func:`~stability.reduction.krylov_reduce` needs (``A @ X``,
+    ``solve_shifted``) and ``frequency_response``. The delay line is exact for a gust sampled
+    at the steps; the fractional delays are linear interpolations between samples.
+    """
+
+    def __init__(self, system, n_structural: int):
+        n_s = int(n_structural)
+        B, D = np.asarray(system.B), np.asarray(system.D)
+        if not 0 <= n_s < B.shape[1]:
+            raise ValueError(f"n_structural must leave at least one gust column of {B.shape[1]}")
+        self.inner = system
+        self.dt = float(system.dt)
+        self.n_structural = n_s
+        n_d = B.shape[1] - n_s - 1
+        self.A = _DelayedOperator(system.A, B[:, n_s + 1:])
+        n = self.A.n_states
+        self.B = np.zeros((n, n_s + 1))
+        self.B[:B.shape[0]] = B[:, :n_s + 1]
+        if n_d:
+            self.B[B.shape[0], n_s] = 1.0
+        self.C = np.hstack([np.asarray(system.C), D[:, n_s + 1:]])
+        self.D = D[:, :n_s + 1].copy()
+
+    @property
+    def n_states(self) -> int:
+        return self.A.n_states
+
+    def solve_shifted(self, z, rhs) -> np.ndarray:
+        """``(z I - A_c)^{-1} rhs``: the delay line by forward substitution, then the UVLM's own."""
+        rhs = np.asarray(rhs)
+        vector = rhs.ndim == 1
+        rhs = rhs[:, None] if vector else rhs
+        na = self.A.n_inner
+        r = np.empty_like(rhs[na:], dtype=np.result_type(rhs, z, np.float64))
+        acc = 0.0
+        for j in range(r.shape[0]):
+            acc = (rhs[na + j] + acc) / z
+            r[j] = acc
+        xa = self.inner.solve_shifted(z, rhs[:na] + self.A.B_delayed @ r)
+        out = np.concatenate([xa, r], axis=0)
+        return out[:, 0] if vector else out
+
+    def frequency_response(self, z) -> np.ndarray:
+        """``C (zI - A)^{-1} B + D`` at the complex point z (q, p)."""
+        return self.C @ self.solve_shifted(z, self.B) + self.D
 
 
 def linear_model(
@@ -68,6 +197,8 @@ def linear_model(
     krylov_frequencies=(0.0, 0.4, 1.2),
     damping_ratio: float = 0.0,
     stabilise: bool = True,
+    balance_tol: float | None = 1e-5,
+    convected_gust: bool = True,
     equilibrium: StaticEquilibrium | None = None,
     device: str = "cpu",
 ) -> LinearModel:
@@ -87,6 +218,15 @@ def linear_model(
         remove them on the Pazy wing (see the tests).
     damping_ratio : modal structural damping.
     stabilise : drop unstable eigenvalues of the aero ROM (flagged in ``rom.stable``).
+    balance_tol : a second stage: balanced truncation of the Krylov ROM
+        (:func:`~stability.reduction.balanced_truncation`) to the fewest states whose error
+        bound is ``balance_tol`` of its largest Hankel singular value, the velocity and gust
+        inputs weighted by ``V / b`` (a modal velocity counts as much as a displacement at
+        reduced frequency 1); None keeps the Krylov ROM. Needs ``stabilise``.
+    convected_gust : the gust input ``gust_w`` is the vertical gust velocity at the root's
+        leading edge, reaching every lattice vertex at its own time ``(x - x_ref) / V`` later
+        (a delay line of its samples, :class:`ConvectedGustSystem`); False: the same gust
+        velocity at every vertex at once.
     equilibrium : a StaticEquilibrium to start the equilibrium from (sweeps).
     device : Warp device of the aerodynamics.
     """
@@ -118,18 +258,28 @@ def linear_model(
     structure = ModalStructure.build(beam, state, strips, ring_forces, n_modes=n_modes, damping_ratio=damping_ratio)
     t3a = time.perf_counter()
     n_v = structure.vertex_gain.shape[0] // 3
-    projected = lin.project((structure.vertex_gain, structure.vertex_gain, _gust_map(n_v)),
+    reference = np.array(lattice.surfaces[0][0, 0], dtype=float)
+    gust_maps = convected_gust_maps(lattice, velocity * lin.dt, reference) if convected_gust else _gust_map(n_v)
+    projected = lin.project((structure.vertex_gain, structure.vertex_gain, gust_maps),
                             np.vstack([structure.ring_force_gain, structure.root_force_gain]))
+    if convected_gust:
+        projected = ConvectedGustSystem(projected, 2 * n_modes)
     t3 = time.perf_counter()
     semichord = 0.5 * float(np.mean(wing.chord))
     points = tuple(np.exp(1j * k * velocity * projected.dt / semichord) for k in krylov_frequencies)
     rom = krylov_reduce(projected, krylov_order, points=points, stabilise=stabilise)
     t4 = time.perf_counter()
+    if balance_tol is not None:
+        weights = np.full(rom.B.shape[1], velocity / semichord)
+        weights[:n_modes] = 1.0
+        rom = balanced_truncation(rom, balance_tol, weights)
+    t4b = time.perf_counter()
     system = couple(structure, rom.A, rom.B, rom.C, rom.D, rom.dt, n_gust=1, gust_names=["gust_w"])
     t5 = time.perf_counter()
     timings.update(equilibrium=t1 - t0, structure=t3a - t2, uvlm=(t2 - t1) + (t3 - t3a), reduction=t4 - t3,
-                   coupling=t5 - t4)
-    return LinearModel(system, structure, rom, eq, float(velocity), tip, timings)
+                   balancing=t4b - t4, coupling=t5 - t4b)
+    return LinearModel(system, structure, rom, eq, float(velocity), tip, timings,
+                       reference if convected_gust else None)
 
 
 def rescaled(model: LinearModel, velocity: float) -> AeroelasticSystem:
@@ -139,7 +289,10 @@ def rescaled(model: LinearModel, velocity: float) -> AeroelasticSystem:
     V (the undeformed wing: no deformation changes with speed), the discrete UVLM's state matrix
     does not depend on the speed, and its input and output matrices scale with ``s = V/V_ref``:
     B [displacement, velocity, gust] by [s, 1, 1], C by s, D by [s^2, s, s], dt by 1/s. The
-    Krylov basis spans the same space (column scaling of B), so the reduced model scales alike.
+    Krylov basis spans the same space (column scaling of B), so the reduced model scales alike;
+    so does the balanced truncation, whose input weights ``[1, V/b, V/b]`` scale as the inverse
+    of the columns (the Gramians only scale). The gust's delay line counts steps, i.e. panels
+    travelled: the same at every speed.
     """
     if model.equilibrium is not None:
         raise ValueError("only a deformed=False model can be rescaled to another speed")
@@ -158,7 +311,10 @@ def rescaled(model: LinearModel, velocity: float) -> AeroelasticSystem:
 def linear_system(wing: WingModel, velocity: float, density: float = 1.225, alpha_deg: float = 0.0, **kwargs):
     """The coupled linear aeroelastic system as a ``control.StateSpace`` (discrete time).
 
-    Inputs: ``gust_w`` (a uniform vertical gust velocity, m/s). Outputs: the modal coordinates
+    Inputs: ``gust_w``, the vertical gust velocity (m/s) at the root's leading edge (the
+    lattice's vertex (0, 0), ``LinearModel.gust_reference``), convected downstream at the
+    free-stream speed: a vertex at ``x`` sees it ``(x - x_ref) / V`` later (with
+    ``convected_gust=False``, at once). Outputs: the modal coordinates
     ``eta0..``, the tip displacement ``tip_x, tip_y, tip_z`` (m, G) and the clamp's reaction
     ``root_Fx .. root_Mz`` (changes from the equilibrium: N, N m about the root, G). See
     :func:`linear_model`.

@@ -1,29 +1,39 @@
-"""Krylov (moment-matching) reduction of discrete-time linear systems, MIMO.
+"""Reduction of discrete-time linear systems, MIMO: Krylov moment matching, then balanced truncation.
 
-The full-order system ``x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k]`` enters through two
-operations only: ``A @ X`` and ``solve_shifted(z, R) = (z I - A)^{-1} R`` (the linear UVLM
-provides both through its block structure, never forming A). The reduced basis is the block Krylov space of
-``(z0 I - A)^{-1}`` on ``B`` at each expansion point (rational Arnoldi, Grimme 1997), made
-orthonormal with two passes of block Gram-Schmidt; the one-sided (Galerkin) projection
-``A_r = V^T A V``, ``B_r = V^T B``, ``C_r = C V`` matches ``order`` moments of the transfer
-function ``C (zI - A)^{-1} B + D`` at every point. ``z0 = 1`` is zero frequency; a point of
-reduced frequency ``k`` for a time step ``dt`` and speed ``V`` with chord c is
+Stage 1, :func:`krylov_reduce`. The full-order system ``x[k+1] = A x[k] + B u[k], y[k] = C x[k] +
+D u[k]`` enters through two operations only: ``A @ X`` and ``solve_shifted(z, R) = (z I - A)^{-1} R``
+(the linear UVLM provides both through its block structure, never forming A). The reduced basis is
+the block Krylov space of ``(z0 I - A)^{-1}`` on ``B`` at each expansion point (rational Arnoldi,
+Grimme 1997), made orthonormal with two passes of block classical Gram-Schmidt against the whole
+basis, dependent directions dropped by the singular values of the new block; the one-sided
+(Galerkin) projection ``A_r = V^T A V``, ``B_r = V^T B``, ``C_r = C V`` matches ``order`` moments of
+the transfer function ``C (zI - A)^{-1} B + D`` at every point. ``z0 = 1`` is zero frequency; a point
+of reduced frequency ``k`` for a time step ``dt`` and speed ``V`` with chord c is
 ``exp(2 i k V dt / c)`` (its real and imaginary parts both enter the real basis).
 
 The projection keeps stability only in special cases; ``stabilise=True`` keeps the invariant
 subspace of the eigenvalues inside the unit circle (an ordered real Schur form), and the result
 says whether the unreduced projection was stable.
+
+Stage 2, :func:`balanced_truncation` of the (small, dense, stable) Krylov model: the
+controllability and observability Gramians ``P = A P A^T + B B^T``, ``Q = A^T Q A + C^T C`` by the
+squared Smith iteration (matrix products only), the square-root method on their factors, and the
+truncation at the smallest order whose a-priori error bound ``2 sum(discarded Hankel singular
+values)`` is below ``tol`` times the largest Hankel singular value (Enns 1984; for discrete time,
+e.g. Antoulas 2005, ch. 7). The result is a Petrov-Galerkin projection of the Krylov model, stable
+and balanced; input ``weights`` set the relative importance of the input channels (the Gramians of
+``B diag(weights)``).
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["ReducedSystem", "krylov_reduce"]
+__all__ = ["ReducedSystem", "krylov_reduce", "balanced_truncation", "frequency_response_error"]
 
 log = logging.getLogger(__name__)
 
@@ -32,9 +42,12 @@ log = logging.getLogger(__name__)
 class ReducedSystem:
     """A reduced discrete-time system ``(A, B, C, D)`` with time step ``dt``.
 
-    ``basis`` (n_full, r) the projection; ``points`` the expansion points; ``order`` moments per
-    point; ``stable`` whether all eigenvalues of A lie inside the unit circle;
-    ``removed_unstable`` how many unstable eigenvalues ``stabilise`` removed.
+    ``basis`` (n_full, r) the projection (the right basis: full state ~ basis @ reduced state);
+    ``points`` the expansion points; ``order`` moments per point; ``stable`` whether all
+    eigenvalues of A lie inside the unit circle; ``removed_unstable`` how many unstable
+    eigenvalues ``stabilise`` removed. After :func:`balanced_truncation`:
+    ``hankel_singular_values`` of the Krylov model (all of them, descending) and
+    ``krylov_states`` its order.
     """
 
     A: np.ndarray
@@ -47,6 +60,8 @@ class ReducedSystem:
     order: int = 0
     stable: bool = True
     removed_unstable: int = 0
+    hankel_singular_values: np.ndarray | None = field(default=None, repr=False)
+    krylov_states: int | None = None
 
     @property
     def n_states(self) -> int:
@@ -62,18 +77,31 @@ class ReducedSystem:
         return np.linalg.eigvals(self.A)
 
 
-def _orthonormalise(block: np.ndarray, basis: list[np.ndarray], tol: float) -> np.ndarray:
-    """Columns of ``block`` made orthonormal to ``basis`` and to each other; dependent ones dropped."""
-    w = block.copy()
-    for _ in range(2):  # twice is enough (Kahan-Parlett)
-        for v in basis:
-            w -= v @ (v.T @ w)
-    q, r, perm = sla.qr(w, mode="economic", pivoting=True)
-    if r.size == 0:
+def _orthonormal_block(block: np.ndarray, basis: np.ndarray, tol: float) -> np.ndarray:
+    """Columns spanning ``block`` orthonormal to ``basis`` (n, r) and to each other.
+
+    Two passes of classical Gram-Schmidt against the whole basis (Kahan-Parlett: twice is
+    enough), then the left singular vectors of what is left whose singular values exceed
+    ``tol`` times the block's largest column norm: directions that are (numerically) in the
+    span already are dropped. Where a kept singular value is small, a third projection removes
+    the round-off of the basis that its singular vector carries.
+    """
+    w = np.array(block, dtype=float, order="F")
+    scale = max(np.linalg.norm(w, axis=0).max(initial=0.0), 1e-300)
+    for _ in range(2):
+        if basis.shape[1]:
+            w -= basis @ (basis.T @ w)
+    q, r = np.linalg.qr(w)
+    u, s, _ = np.linalg.svd(r)
+    keep = s > tol * scale
+    if not np.any(keep):
         return np.zeros((block.shape[0], 0))
-    scale = max(np.abs(r[0, 0]), np.linalg.norm(block, axis=0).max(), 1e-300)
-    keep = np.abs(np.diag(r)) > tol * scale
-    return q[:, keep]
+    new = q @ u[:, keep]
+    if basis.shape[1] and s[keep].min() < 1e-6 * scale:
+        # a direction of small singular value carries back round-off of the basis, amplified
+        new -= basis @ (basis.T @ new)
+        new, _ = np.linalg.qr(new)
+    return new
 
 
 def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, tol: float = 1e-10) -> ReducedSystem:
@@ -83,7 +111,8 @@ def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, to
     ----------
     system : object with ``A`` (supporting ``A @ X``), ``B`` (n, p), ``C`` (q, n), ``D`` (q, p),
         ``dt`` and ``solve_shifted(z, R)`` (see the module docstring).
-    order : moments matched per point (the basis grows by up to p columns per moment).
+    order : moments matched per point (the basis grows by up to p columns per moment, 2 p at a
+        complex point).
     points : expansion points z (complex allowed; 1 is zero frequency).
     stabilise : drop the eigenvalues of the reduced A outside the unit circle.
     tol : relative threshold below which a new direction counts as dependent (deflation).
@@ -91,19 +120,24 @@ def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, to
     if int(order) != order or order < 1:
         raise ValueError(f"order must be a positive integer, got {order}")
     B = np.asarray(system.B, dtype=float)
-    basis: list[np.ndarray] = []
+    n, p = B.shape
+    capacity = sum(int(order) * p * (1 if abs(complex(z).imag) < 1e-14 else 2) for z in points)
+    V = np.empty((n, capacity), order="F")     # columns contiguous: V[:, :r] is one BLAS operand
+    r = 0
     for z in points:
         z = complex(z)
-        w = system.solve_shifted(z, B)
+        real = abs(z.imag) < 1e-14
+        w = system.solve_shifted(z.real if real else z, B)
         for _ in range(int(order)):
-            parts = [np.real(w)] if abs(z.imag) < 1e-14 else [np.real(w), np.imag(w)]
-            new = _orthonormalise(np.hstack(parts), basis, tol)
+            parts = np.real(w) if real else np.hstack([np.real(w), np.imag(w)])
+            new = _orthonormal_block(parts, V[:, :r], tol)
             if new.shape[1] == 0:
                 break
-            basis.append(new)
+            V[:, r:r + new.shape[1]] = new
+            r += new.shape[1]
             # the next moment from the newest directions of the complex sequence
-            w = system.solve_shifted(z, w if abs(z.imag) >= 1e-14 else new)
-    V = np.hstack(basis)
+            w = system.solve_shifted(z.real if real else z, new if real else w)
+    V = np.asfortranarray(V[:, :r])
     A_r = V.T @ np.asarray(system.A @ V)
     B_r = V.T @ B
     C_r = np.asarray(system.C) @ V
@@ -121,3 +155,83 @@ def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, to
             A_r, B_r, C_r, V = T[:n_in, :n_in], Zs.T @ B_r, C_r @ Zs, V @ Zs
     return ReducedSystem(A_r, B_r, C_r, D_r, float(system.dt), V, tuple(points), int(order),
                          stable, removed)
+
+
+def _stein(A: np.ndarray, W: np.ndarray, max_squarings: int = 60) -> np.ndarray:
+    """The solution X of ``X = A X A^T + W`` (A stable) by the squared Smith iteration:
+    ``X_{j+1} = X_j + A_j X_j A_j^T``, ``A_{j+1} = A_j^2``, so that X_j sums 2^j terms of
+    ``sum_k A^k W A^kT``; stops when the last increment is at round-off of X."""
+    X = np.array(W, dtype=float)
+    Aj = np.array(A, dtype=float)
+    for _ in range(max_squarings):
+        inc = Aj @ X @ Aj.T
+        X += inc
+        if np.abs(inc).max() <= 1e-15 * np.abs(X).max():
+            return 0.5 * (X + X.T)
+        Aj = Aj @ Aj
+    raise np.linalg.LinAlgError(f"Stein equation: the squared Smith iteration did not converge in "
+                                f"{max_squarings} squarings (spectral radius "
+                                f"{np.abs(np.linalg.eigvals(A)).max():.6f})")
+
+
+def _psd_factor(X: np.ndarray) -> np.ndarray:
+    """L with ``L L^T = X`` (X symmetric positive semi-definite), numerically zero directions
+    (eigenvalues below 1e-14 of the largest, negative round-off included) left out."""
+    w, U = np.linalg.eigh(X)
+    keep = w > 1e-14 * max(w[-1], 1e-300)
+    return U[:, keep] * np.sqrt(w[keep])
+
+
+def balanced_truncation(rom: ReducedSystem, tol: float = 1e-5, weights=None) -> ReducedSystem:
+    """Balanced truncation of a stable discrete-time reduced system (square-root method).
+
+    Parameters
+    ----------
+    rom : ReducedSystem, stable (e.g. from :func:`krylov_reduce` with ``stabilise=True``).
+    tol : the truncation keeps the fewest states whose error bound
+        ``2 sum(discarded Hankel singular values)`` is at most ``tol`` times the largest one
+        (the bound is on the H-infinity norm of the error of the weighted system; the largest
+        Hankel singular value is a lower bound of its H-infinity norm).
+    weights : (p,) positive input weights (default ones): the Gramians are those of
+        ``B diag(weights)``; the returned B is unweighted.
+
+    Returns
+    -------
+    ReducedSystem with ``basis = rom.basis @ T`` (T the right projection), the Hankel singular
+    values of ``rom`` and ``krylov_states = rom.n_states``.
+    """
+    if not 0.0 < tol < 1.0:
+        raise ValueError(f"tol must be in (0, 1), got {tol}")
+    A, B, C = (np.asarray(m, dtype=float) for m in (rom.A, rom.B, rom.C))
+    w = np.ones(B.shape[1]) if weights is None else np.asarray(weights, dtype=float)
+    if w.shape != (B.shape[1],) or np.any(w <= 0) or not np.all(np.isfinite(w)):
+        raise ValueError(f"weights: expected {B.shape[1]} positive values, got shape {w.shape}")
+    if not rom.stable:
+        raise ValueError("balanced truncation needs a stable system (krylov_reduce(..., stabilise=True))")
+    Bw = B * w
+    Lp = _psd_factor(_stein(A, Bw @ Bw.T))
+    Lq = _psd_factor(_stein(A.T, C.T @ C))
+    U, hsv, Vt = np.linalg.svd(Lq.T @ Lp, full_matrices=False)
+    # bound[k]: 2 sum_{i >= k} sigma_i, the error bound when k states are kept
+    bound = np.append(2.0 * np.cumsum(hsv[::-1])[::-1], 0.0)
+    k = max(int(np.argmax(bound <= tol * hsv[0])), 1)
+    s = 1.0 / np.sqrt(hsv[:k])
+    T_right = Lp @ (Vt[:k].T * s)
+    T_left = (U[:, :k] * s).T @ Lq.T
+    A_b, B_b, C_b = T_left @ A @ T_right, T_left @ B, C @ T_right
+    stable = bool(np.all(np.abs(np.linalg.eigvals(A_b)) < 1.0))
+    if not stable:
+        log.warning("balanced truncation to %d states gave eigenvalues outside the unit circle", k)
+    return replace(rom, A=A_b, B=B_b, C=C_b, basis=rom.basis @ T_right, stable=stable,
+                   hankel_singular_values=hsv, krylov_states=rom.n_states)
+
+
+def frequency_response_error(full, rom: ReducedSystem, points) -> np.ndarray:
+    """Relative error of the reduced transfer function at each of ``points`` (complex z):
+    ``max |H_rom - H_full| / max |H_full|`` over the input-output pairs; ``full`` offers
+    ``frequency_response(z)`` (the linear UVLM's LinearSystem does)."""
+    out = []
+    for z in points:
+        h = np.asarray(full.frequency_response(z))
+        out.append(np.abs(rom.frequency_response(z) - h).max() / np.abs(h).max())
+    return np.array(out)

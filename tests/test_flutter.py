@@ -10,7 +10,7 @@ from aerowarp.linear import LinearUVLM
 from stability.aeroelastic import _gust_map, linear_model, rescaled
 from stability.flutter import select_structural_modes
 from stability.linear import ModalStructure
-from stability.reduction import krylov_reduce
+from stability.reduction import balanced_truncation, frequency_response_error, krylov_reduce
 from stability.statespace import couple
 
 
@@ -98,6 +98,28 @@ def test_rom_converges_to_the_full_order_flutter_mode():
     rom = krylov_reduce(full_sys, 4, points=theta)
     coupled = couple(ms, rom.A, rom.B, rom.C, rom.D, rom.dt, n_gust=1)
     assert abs(_torsion_eigenvalue(coupled, n) - exact) / abs(exact) < 1e-3
+
+
+def test_balanced_rom_keeps_the_full_order_flutter_mode():
+    """The second stage: balanced truncation (tol 1e-5, velocity and gust inputs weighted by V/b,
+    as linear_model does) of the order-4, three-point Krylov ROM of the M = 8, N = 15 wing at
+    75 m/s: 1560 full-order aero states, 226 Krylov, 65 balanced. Measured: flutter eigenvalue
+    3.6e-7 from the full order's (relative), frequency response within 5.6e-6 of the full order's
+    (largest entry error over the largest entry) for reduced frequencies 0.1 to 1; the bound of
+    the truncation is 1e-5 of the largest Hankel singular value, so 1e-5 and 2e-5 are asserted."""
+    n = 6
+    ms, full_sys = _small_pazy_models(75.0, n)
+    full = couple(ms, full_sys.A.todense(), full_sys.B, full_sys.C, full_sys.D, full_sys.dt, n_gust=1)
+    exact = _torsion_eigenvalue(full, n)
+    z = [np.exp(1j * k * full_sys.dt * 75.0 / 0.05) for k in (0.0, 0.4, 1.2)]
+    rom = krylov_reduce(full_sys, 4, points=z, stabilise=True)
+    weights = np.r_[np.ones(n), np.full(n + 1, 75.0 / 0.05)]
+    bt = balanced_truncation(rom, 1e-5, weights)
+    assert bt.n_states < rom.n_states / 3 and bt.stable
+    coupled = couple(ms, bt.A, bt.B, bt.C, bt.D, bt.dt, n_gust=1)
+    assert abs(_torsion_eigenvalue(coupled, n) - exact) / abs(exact) < 1e-5
+    check = [np.exp(1j * k * full_sys.dt * 75.0 / 0.05) for k in (0.1, 0.2, 0.3, 0.5, 0.8, 1.0)]
+    assert frequency_response_error(full_sys, bt, check).max() < 2e-5
 
 
 def test_linear_system_is_a_named_statespace():

@@ -1,11 +1,13 @@
 """Structural linearisation, Krylov reduction and coupling, on systems with known answers."""
 
 import numpy as np
+import pytest
+import scipy.linalg
 
 import stability
 from stability.linear import ModalStructure, newmark_discrete, ring_transpose_matrix
 from stability.mapping import StripMap
-from stability.reduction import krylov_reduce
+from stability.reduction import ReducedSystem, _stein, balanced_truncation, krylov_reduce
 from stability.statespace import couple
 
 
@@ -104,3 +106,31 @@ def test_coupling_with_a_quasi_steady_spring():
     freqs = np.sort(lam[lam.imag > 0].imag)
     omega = np.sort(np.sqrt(np.linalg.eigvals(np.linalg.solve(ms.M, ms.K + k * np.eye(n))).real))
     np.testing.assert_allclose(freqs, 2 * np.arctan(omega * 1e-4 / 2) / 1e-4, rtol=1e-8)
+
+
+def test_balanced_truncation_meets_its_error_bound():
+    """Balanced truncation of a random stable 60-state system (3 inputs, 2 outputs, input weights
+    1, 2, 0.5): the Gramians solve their Stein equations; the weighted error's largest singular
+    value on the unit circle stays under the bound 2 sum(discarded Hankel singular values) (Enns
+    1984), which is at most tol of the largest; the reduced system is stable and smaller."""
+    full = random_stable(seed=2)
+    n = full.A.shape[0]
+    rom = ReducedSystem(full.A, full.B, full.C, full.D, 1.0, np.eye(n))
+    weights = np.array([1.0, 2.0, 0.5])
+    for tol in (1e-2, 1e-4):
+        bt = balanced_truncation(rom, tol, weights)
+        hsv = bt.hankel_singular_values
+        bound = 2 * hsv[bt.n_states:].sum()
+        assert bound <= tol * hsv[0] and bt.n_states < n and bt.stable and bt.krylov_states == n
+        worst = max(np.linalg.norm((bt.frequency_response(z) - full.frequency_response(z)) * weights, 2)
+                    for z in np.exp(1j * np.linspace(0.0, np.pi, 400)))
+        assert worst <= bound
+    Bw = full.B * weights
+    P = _stein(full.A, Bw @ Bw.T)
+    # against scipy's Bartels-Stewart solution: 3e-11 apart, round-off of this non-normal A
+    # (eigenvector condition number 1e5), at which scipy's own residual is 6e-12
+    np.testing.assert_allclose(P, scipy.linalg.solve_discrete_lyapunov(full.A, Bw @ Bw.T), rtol=0,
+                               atol=1e-9 * np.abs(P).max())
+    with pytest.raises(ValueError, match="stable"):
+        balanced_truncation(ReducedSystem(2 * np.eye(2), np.ones((2, 1)), np.ones((1, 2)),
+                                          np.zeros((1, 1)), 1.0, np.eye(2), stable=False))
