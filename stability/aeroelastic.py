@@ -27,7 +27,7 @@ from .statespace import AeroelasticSystem, couple
 from .wing import WingModel
 
 __all__ = ["LinearModel", "linear_model", "linear_system", "flutter_sweep", "rescaled",
-           "convected_gust_maps", "ConvectedGustSystem"]
+           "convected_gust_maps", "ConvectedGustSystem", "WakeProfiles"]
 
 log = logging.getLogger(__name__)
 
@@ -185,6 +185,81 @@ class ConvectedGustSystem:
         return self.C @ self.solve_shifted(z, self.B) + self.D
 
 
+class WakeProfiles:
+    """An isometric compression of the linear UVLM's states for its Krylov reduction.
+
+    The wake circulation of a frozen-wake UVLM only moves down its rows (``S``) and takes the
+    trailing edge's circulation at row 0 (``E``), so along the rows of every spanwise column the
+    wake part of ``B`` is a multiple of ``e_0`` (the input enters the bound circulation), and
+    that of ``(z I - A)^{-1} R`` is ``R_z`` (the rows' resolvent, ``(z I - S)^{-1}``) applied to
+    R's wake part plus a multiple of ``R_z e_0``. So the Krylov vectors of ``order`` moments at
+    ``points`` have wake parts in the span of the profiles ``R_z e_0, ..., R_z^order e_0``
+    (real and imaginary parts) times any spanwise vector: with ``T`` an orthonormal basis of
+    those profiles (L x q, q << L rows), ``expand`` maps ``[Gamma, c, rest]`` to
+    ``[Gamma, T c (per column), rest]`` and ``compress`` is its transpose.
+
+    ``operator`` is the UVLM's StateOperator (``system.A``, or ``system.A.inner`` of a
+    ConvectedGustSystem); ``n_states`` the system's (the StateOperator's and any states after
+    them, e.g. the gust's delay line, are kept as they are).
+    """
+
+    def __init__(self, operator, points, order: int, n_states: int):
+        lengths = {l for l, _ in operator.wake_shapes}
+        if len(lengths) != 1:
+            raise ValueError(f"WakeProfiles needs the same wake rows on every surface, got {sorted(lengths)}")
+        n_rows = lengths.pop()
+        profiles = []
+        for z in points:
+            z = complex(z)
+            p = np.eye(n_rows)[:, 0].astype(complex)
+            for _ in range(int(order)):
+                acc, out = 0.0, np.empty(n_rows, dtype=complex)
+                for r in range(n_rows):        # R_z: w_r = (v_r + w_{r-1}) / z
+                    acc = (p[r] + acc) / z
+                    out[r] = acc
+                p = out
+                profiles.append(p.real)
+                if abs(z.imag) >= 1e-14:
+                    profiles.append(p.imag)
+        profiles = np.column_stack(profiles)
+        # all left singular vectors: nearly dependent profiles (points close to each other)
+        # still span directions the Krylov vectors use with large, cancelling coefficients
+        self.profiles = np.linalg.svd(profiles / np.linalg.norm(profiles, axis=0),
+                                      full_matrices=False)[0]     # (L, q) orthonormal
+        self.n_bound = operator.n_bound
+        self.columns = [n for _, n in operator.wake_shapes]
+        self.n_rows = n_rows
+        self.n_states = int(n_states)
+        self.n_wake = operator.n_wake
+        q = self.profiles.shape[1]
+        self.n_compressed = self.n_states - self.n_wake + q * sum(self.columns)
+
+    def compress(self, x: np.ndarray) -> np.ndarray:
+        """(n_states, m) -> (n_compressed, m)."""
+        kb, kw, m = self.n_bound, self.n_wake, x.shape[1]
+        parts, start = [x[:kb]], kb
+        for n in self.columns:
+            block = x[start:start + self.n_rows * n].reshape(self.n_rows, n * m)
+            parts.append((self.profiles.T @ block).reshape(-1, m))
+            start += self.n_rows * n
+        parts.append(x[kb + kw:])
+        return np.concatenate(parts, axis=0)
+
+    def expand(self, y: np.ndarray) -> np.ndarray:
+        """(n_compressed, m) -> (n_states, m)."""
+        kb, m, q = self.n_bound, y.shape[1], self.profiles.shape[1]
+        out = np.empty((self.n_states, m))
+        out[:kb] = y[:kb]
+        src, dst = kb, kb
+        for n in self.columns:
+            block = y[src:src + q * n].reshape(q, n * m)
+            out[dst:dst + self.n_rows * n] = (self.profiles @ block).reshape(-1, m)
+            src += q * n
+            dst += self.n_rows * n
+        out[dst:] = y[src:]
+        return out
+
+
 def linear_model(
     wing: WingModel,
     velocity: float,
@@ -267,7 +342,9 @@ def linear_model(
     t3 = time.perf_counter()
     semichord = 0.5 * float(np.mean(wing.chord))
     points = tuple(np.exp(1j * k * velocity * projected.dt / semichord) for k in krylov_frequencies)
-    rom = krylov_reduce(projected, krylov_order, points=points, stabilise=stabilise)
+    operator = projected.A.inner if convected_gust else projected.A
+    profiles = WakeProfiles(operator, points, krylov_order, projected.A.n_states)
+    rom = krylov_reduce(projected, krylov_order, points=points, stabilise=stabilise, compression=profiles)
     t4 = time.perf_counter()
     if balance_tol is not None:
         weights = np.full(rom.B.shape[1], velocity / semichord)

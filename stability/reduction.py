@@ -104,7 +104,18 @@ def _orthonormal_block(block: np.ndarray, basis: np.ndarray, tol: float) -> np.n
     return new
 
 
-def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, tol: float = 1e-10) -> ReducedSystem:
+class _Identity:
+    """No compression: the basis is held in full coordinates."""
+
+    def compress(self, x):
+        return x
+
+    def expand(self, y):
+        return y
+
+
+def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, tol: float = 1e-10,
+                  compression=None) -> ReducedSystem:
     """Reduce ``system`` by block rational Arnoldi, ``order`` moments at each of ``points``.
 
     Parameters
@@ -116,13 +127,32 @@ def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, to
     points : expansion points z (complex allowed; 1 is zero frequency).
     stabilise : drop the eigenvalues of the reduced A outside the unit circle.
     tol : relative threshold below which a new direction counts as dependent (deflation).
+    compression : optional ``expand(Y)`` (n_c, m) -> (n, m) with orthonormal columns and its
+        adjoint ``compress(X)``, whose range holds the Krylov vectors (e.g.
+        :class:`~stability.aeroelastic.WakeProfiles` for the linear UVLM). The Gram-Schmidt
+        runs in the n_c coordinates (the same basis, fewer operations) and ``V^T X`` is
+        ``V_c^T compress(X)``. Every new block is checked to lie in the range (to 1e-10 of its
+        largest column), else ValueError.
     """
     if int(order) != order or order < 1:
         raise ValueError(f"order must be a positive integer, got {order}")
+    iso = _Identity() if compression is None else compression
     B = np.asarray(system.B, dtype=float)
-    n, p = B.shape
+    p = B.shape[1]
+
+    def compressed(x):
+        y = iso.compress(x)
+        if compression is not None:
+            lost = np.linalg.norm(x - iso.expand(y), axis=0).max()
+            scale = max(np.linalg.norm(x, axis=0).max(), 1e-300)
+            if lost > 1e-10 * scale:
+                raise ValueError(f"compression: a Krylov block leaves its subspace (residual "
+                                 f"{lost / scale:.1e} of its largest column)")
+        return y
+
     capacity = sum(int(order) * p * (1 if abs(complex(z).imag) < 1e-14 else 2) for z in points)
-    V = np.empty((n, capacity), order="F")     # columns contiguous: V[:, :r] is one BLAS operand
+    n_c = iso.compress(B[:, :1]).shape[0]
+    V = np.empty((n_c, capacity), order="F")   # columns contiguous: V[:, :r] is one BLAS operand
     r = 0
     for z in points:
         z = complex(z)
@@ -130,16 +160,19 @@ def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, to
         w = system.solve_shifted(z.real if real else z, B)
         for _ in range(int(order)):
             parts = np.real(w) if real else np.hstack([np.real(w), np.imag(w)])
-            new = _orthonormal_block(parts, V[:, :r], tol)
+            new = _orthonormal_block(compressed(parts), V[:, :r], tol)
             if new.shape[1] == 0:
                 break
             V[:, r:r + new.shape[1]] = new
             r += new.shape[1]
             # the next moment from the newest directions of the complex sequence
-            w = system.solve_shifted(z.real if real else z, new if real else w)
-    V = np.asfortranarray(V[:, :r])
-    A_r = V.T @ np.asarray(system.A @ V)
-    B_r = V.T @ B
+            w = system.solve_shifted(z.real if real else z,
+                                     np.ascontiguousarray(iso.expand(new)) if real else w)
+    V_c = np.asfortranarray(V[:, :r])
+    V = np.ascontiguousarray(iso.expand(V_c))     # the operator works on row blocks
+    # V^T X = V_c^T compress(X) for any X: compress is the adjoint of expand
+    A_r = V_c.T @ iso.compress(np.asarray(system.A @ V))
+    B_r = V_c.T @ iso.compress(B)
     C_r = np.asarray(system.C) @ V
     D_r = np.asarray(system.D, dtype=float)
     eig = np.linalg.eigvals(A_r)

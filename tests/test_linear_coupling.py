@@ -134,3 +134,33 @@ def test_balanced_truncation_meets_its_error_bound():
     with pytest.raises(ValueError, match="stable"):
         balanced_truncation(ReducedSystem(2 * np.eye(2), np.ones((2, 1)), np.ones((1, 2)),
                                           np.zeros((1, 1)), 1.0, np.eye(2), stable=False))
+
+
+def test_wake_profile_compression_gives_the_same_rom():
+    """The Krylov ROM of a small linear UVLM (4 x 3 panels, 12 wake rows, two structural inputs
+    and the convected gust's delay line) built in the compressed coordinates of WakeProfiles
+    equals the one built in full coordinates: same order, transfer functions to round-off; the
+    compression is an isometry on its range (compress(expand(y)) = y) and the wake rows shrink
+    from 12 to 2 profiles per point and moment."""
+    import aerowarp
+    from aerowarp.linear import LinearUVLM
+    from stability.aeroelastic import ConvectedGustSystem, WakeProfiles, convected_gust_maps
+
+    lat = aerowarp.Lattice.rectangular(semi_span=0.5, chord=0.2, n_chord=4, n_span=3, symmetry=True)
+    lin = LinearUVLM(lat, np.array([10.0, 0.0, 0.0]), 1.225, 12)
+    rng = np.random.default_rng(3)
+    n3 = 3 * lin.n_vertices
+    modes = rng.normal(size=(n3, 2))
+    inner = lin.project((modes, modes, convected_gust_maps(lat, 10.0 * lin.dt)), rng.normal(size=(3, n3)))
+    system = ConvectedGustSystem(inner, 4)
+    points = (1.0, np.exp(0.3j))
+    profiles = WakeProfiles(system.A.inner, points, 2, system.n_states)
+    assert profiles.profiles.shape == (12, 6)
+    full = krylov_reduce(system, 2, points)
+    small = krylov_reduce(system, 2, points, compression=profiles)
+    assert small.n_states == full.n_states
+    for z in (1.0, np.exp(0.1j), np.exp(1.0j)):
+        h = full.frequency_response(z)
+        np.testing.assert_allclose(small.frequency_response(z), h, rtol=0, atol=1e-10 * np.abs(h).max())
+    y = rng.normal(size=(profiles.n_compressed, 3))
+    np.testing.assert_allclose(profiles.compress(profiles.expand(y)), y, rtol=0, atol=1e-14)
