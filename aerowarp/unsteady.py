@@ -32,7 +32,7 @@ from . import _device, _forces, kernels
 from .gusts import Gust
 from .influence import Wake, normalwash_matrix
 from .lattice import Lattice, collocation_points, ring_vertices
-from .steady import solve_with_wake, steady_wake
+from .steady import SteadyCache, solve_with_wake, steady_wake
 
 __all__ = ["UnsteadyFlow", "UnsteadyState", "UnsteadySnapshot", "UnsteadyForces", "step"]
 
@@ -246,6 +246,9 @@ class UnsteadyState:
         self._partials = {}
         self._lu_key = None
         self._lu = None
+        # later solves of one step (the passes of a strong coupling, after a rewind to the
+        # convected state) start GMRES from the factors of the step's first solve
+        self._pass_cache = SteadyCache()
         self._convected = False
         self._upload_gamma(gamma)
         self._fill_segments(shed_in_wake=True)
@@ -323,6 +326,7 @@ class UnsteadyState:
         self._upload_gamma(self._gamma_history[0])
         if not self._convected:
             self._fill_segments(shed_in_wake=True)
+            self._pass_cache.lu = None
 
     # ------------------------------------------------------------------ the step
     def convect(self) -> None:
@@ -360,6 +364,7 @@ class UnsteadyState:
                       outputs=[self._wake_gamma_next[k]], device=dev)
         self._wake, self._wake_next = self._wake_next, self._wake
         self._wake_gamma, self._wake_gamma_next = self._wake_gamma_next, self._wake_gamma
+        self._pass_cache.lu = None      # the step's first solve factors its own matrix
         self._convected = True
 
     def solve(self, vertices=None, vertex_velocities=None) -> UnsteadyForces:
@@ -389,8 +394,7 @@ class UnsteadyState:
         body_colloc = np.concatenate([collocation_points(v).reshape(-1, 3) for v in body])
         relative = flow.external_velocity(colloc, t_new) - body_colloc
         relative += self._induced(colloc, [self._wake_set])
-        gamma = scipy.linalg.lu_solve(self._factor(lat),
-                                      -np.einsum("ij,ij->i", lat.normals, relative))
+        gamma = self._solve_circulation(lat, -np.einsum("ij,ij->i", lat.normals, relative))
         if not np.all(np.isfinite(gamma)):
             raise np.linalg.LinAlgError(f"UVLM step at t = {t_new}: non-finite circulation")
         previous, before = self._gamma_history
@@ -448,14 +452,34 @@ class UnsteadyState:
             _forces.fill_segments(self._wake_set, self._wake, self._wake_gamma, self._zeros,
                                   self._zeros, self._on_plane, self.device)
 
-    def _factor(self, lattice: Lattice):
+    def _solve_circulation(self, lattice: Lattice, rhs: np.ndarray) -> np.ndarray:
+        """Bound circulation from the normal-wash balance ``A gamma = rhs`` of ``lattice``.
+
+        The geometry of the last factorisation again (a rigid wing): its LU factors.  A new
+        geometry at the first solve after :meth:`convect`: a new factorisation.  A new geometry
+        at a later solve of the same step (a strong coupling's next pass, restored to the
+        convected state): GMRES preconditioned with the first solve's factors, to a relative
+        residual of 1e-13 (``SteadyCache``; a factorisation if it does not get there).  Which
+        path a solve takes depends on the step alone, so a run resumed from a snapshot taken
+        between steps repeats the same arithmetic.
+        """
         key = tuple(r.tobytes() for r in lattice.rings)
-        if key != self._lu_key:
-            aic = normalwash_matrix(lattice.collocation, lattice.normals, lattice.rings,
-                                    lattice.symmetry, lattice.core_radius, self.device)
-            self._lu = scipy.linalg.lu_factor(aic)
-            self._lu_key = key
-        return self._lu
+        if key == self._lu_key:
+            return scipy.linalg.lu_solve(self._lu, rhs)
+        aic = normalwash_matrix(lattice.collocation, lattice.normals, lattice.rings,
+                                lattice.symmetry, lattice.core_radius, self.device)
+        cache = self._pass_cache
+        if cache.lu is not None:
+            factorisations = cache.factorisations
+            gamma = cache.solve(aic, rhs)
+            if cache.factorisations == factorisations:
+                return gamma
+        else:
+            cache.lu = scipy.linalg.lu_factor(aic)
+            cache.factorisations += 1
+            gamma = scipy.linalg.lu_solve(cache.lu, rhs)
+        self._lu, self._lu_key = cache.lu, key
+        return gamma
 
     def _induced(self, points: np.ndarray, sets) -> np.ndarray:
         """Velocity (n, 3) m/s induced at host points by segment sets, as a host array."""

@@ -48,6 +48,7 @@ def _stages():
     return [(U, "convect", "aero: wake convection (free wake: wake-on-wake induction)"),
             (unsteady, "normalwash_matrix", "aero: AIC kernel + download"),
             (scipy.linalg, "lu_factor", "aero: host LU factor"),
+            (aerowarp.SteadyCache, "solve", "aero: GMRES from the step's first LU (later passes)"),
             (scipy.linalg, "lu_solve", "aero: host LU solve"),
             (U, "_induced", "aero: wake induction at the collocation points (+ transfers)"),
             (U, "_add_induced", "aero: induction at the segment midpoints"),

@@ -317,9 +317,13 @@ def test_convect_then_solve_is_a_step_and_a_rewind_point():
     point = b.snapshot(on_device=True)
     assert point.convected
     b.solve(x + 0.05)                     # a trial shape
+    factorisations = b._pass_cache.factorisations
     b.restore(point)
     again = b.solve(x)
-    np.testing.assert_array_equal(again.gamma, ref.gamma)
+    # the second solve of a step runs GMRES from the first one's LU factors (relative residual
+    # 1e-13) where the straight step factors: the same circulation to 1e-12 of its size
+    np.testing.assert_allclose(again.gamma, ref.gamma, rtol=0, atol=1e-12 * np.abs(ref.gamma).max())
+    assert b._pass_cache.factorisations == factorisations and b._pass_cache.iterations >= 1
     np.testing.assert_array_equal(b.wake().vertices[0], a.wake().vertices[0])
     with pytest.raises(RuntimeError, match="convect"):
         b.solve(x)
