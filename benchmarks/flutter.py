@@ -1,9 +1,10 @@
 """Benchmark of the flutter analysis of the Pazy wing (skin on, M = 16, N = 30, 10-chord wake,
 16 modes, Krylov order 4 at reduced frequencies 0, 0.4, 1.2, then balanced truncation at 1e-5).
 
-1. Per-speed wall time of the deformed analysis at 5 deg, split by stage: static equilibrium
-   (from the previous speed), structural linearisation, linear UVLM and its projection, Krylov
-   reduction, balanced truncation, coupling, eigenvalues (medians over a few speeds).
+1. Per-speed wall time of the deformed analysis at 5 deg as the sweep runs it, split by stage:
+   static equilibrium (from the previous speed), structural linearisation, linear UVLM and its
+   projection, Krylov reduction, coupling, eigenvalues (medians over a few speeds); then what
+   the balanced truncation (``linear_model``'s default, skipped in deformed sweeps) would add.
 2. The deformed sweep 10-90 m/s in 1 m/s steps at 5 deg (``--sweep``; minutes).
 3. The straight-wing analysis: one linearisation, then 81 speeds rescaled.
 
@@ -23,6 +24,8 @@ import numpy as np
 
 import stability
 from stability.aeroelastic import linear_model
+from stability.reduction import balanced_truncation
+from stability.statespace import couple
 
 
 def main() -> None:
@@ -37,17 +40,25 @@ def main() -> None:
     stages, eq = [], None
     for v in (40.0, 41.0, 42.0, 43.0):
         t = time.perf_counter()
-        model = linear_model(wing, v, alpha_deg=5.0, equilibrium=eq)
+        model = linear_model(wing, v, alpha_deg=5.0, equilibrium=eq, balance_tol=None)
         t1 = time.perf_counter()
         model.system.eigen()
         t2 = time.perf_counter()
         eq = model.equilibrium
         stages.append(dict(model.timings, eigenvalues=t2 - t1, total=t2 - t))
-    print(f"deformed analysis per speed, 5 deg (median of {len(stages)}; aero states: Krylov "
-          f"{model.rom.krylov_states or model.rom.n_states}, balanced {model.rom.n_states}; coupled states "
-          f"{model.system.A.shape[0]}):")
-    for key in ("equilibrium", "structure", "uvlm", "reduction", "balancing", "coupling", "eigenvalues", "total"):
+    print(f"deformed analysis per speed, 5 deg (median of {len(stages)}; aero states of the Krylov ROM "
+          f"{model.rom.n_states}, coupled states {model.system.A.shape[0]}):")
+    for key in ("equilibrium", "structure", "uvlm", "reduction", "coupling", "eigenvalues", "total"):
         print(f"  {key:>12}: {statistics.median(s[key] for s in stages):7.3f} s")
+    weights = np.r_[np.ones(16), np.full(model.rom.B.shape[1] - 16, 43.0 / 0.05)]
+    t = time.perf_counter()
+    balanced = balanced_truncation(model.rom, 1e-5, weights)
+    t1 = time.perf_counter()
+    system = couple(model.structure, balanced.A, balanced.B, balanced.C, balanced.D, balanced.dt, n_gust=1)
+    system.eigen()
+    t2 = time.perf_counter()
+    print(f"  balanced truncation (tol 1e-5) of the last: {t1 - t:.3f} s -> {balanced.n_states} states; "
+          f"eigenvalues then {t2 - t1:.3f} s")
     speeds = np.arange(10.0, 90.5, 1.0)
     t = time.perf_counter()
     res = stability.flutter_sweep(wing, speeds, alpha_deg=0.0, deformed=False, n_modes=16)

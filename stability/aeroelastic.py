@@ -3,8 +3,11 @@
 Chain, per speed: static aeroelastic equilibrium (``deformed=True``) or the undeformed pitched
 wing; the beam linearised and projected on its modes with the lattice gains
 (:class:`~stability.linear.ModalStructure`); the linear UVLM about the same lattice with a frozen
-wake (``aerowarp.linear``), its inputs and outputs projected on the modes; a Krylov reduced-order
-model of it (:func:`~stability.reduction.krylov_reduce`); the coupled discrete-time system
+wake (``aerowarp.linear``), its inputs and outputs projected on the modes, the gust input
+convected across the lattice by a delay line (:class:`ConvectedGustSystem`); a Krylov
+reduced-order model of it (:func:`~stability.reduction.krylov_reduce`, in the coordinates of
+:class:`WakeProfiles`), optionally balanced and truncated
+(:func:`~stability.reduction.balanced_truncation`); the coupled discrete-time system
 (:func:`~stability.statespace.couple`); continuous-time eigenvalues, tracked across speeds.
 """
 
@@ -416,7 +419,9 @@ def flutter_sweep(
     ``deformed=True`` re-solves the static equilibrium at every speed (each from the previous one)
     and linearises about it; ``deformed=False`` linearises the undeformed wing once, at the median
     speed, and rescales that model to every speed (:func:`rescaled`). ``n_tracked`` modes (default
-    ``n_modes``) are followed. ``kwargs`` go to :func:`linear_model` (krylov_order, damping_ratio,
+    ``n_modes``) are followed. A deformed sweep keeps the Krylov ROM (``balance_tol=None``
+    unless given): each model serves one eigenvalue problem, which costs less on the Krylov
+    model than its balanced truncation does. ``kwargs`` go to :func:`linear_model` (krylov_order, damping_ratio,
     device, ...).
     """
     from tqdm import tqdm
@@ -434,7 +439,7 @@ def flutter_sweep(
     for v in tqdm(velocities, desc=f"flutter, {alpha_deg:g} deg", unit="speed", disable=not progress, leave=False):
         if base is None:
             model = linear_model(wing, v, density, alpha_deg, deformed=True, n_modes=n_modes,
-                                 equilibrium=eq, **kwargs)
+                                 equilibrium=eq, **{"balance_tol": None, **kwargs})
             eq = model.equilibrium
             system = model.system
         else:

@@ -190,21 +190,31 @@ def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, to
                          stable, removed)
 
 
-def _stein(A: np.ndarray, W: np.ndarray, max_squarings: int = 60) -> np.ndarray:
-    """The solution X of ``X = A X A^T + W`` (A stable) by the squared Smith iteration:
-    ``X_{j+1} = X_j + A_j X_j A_j^T``, ``A_{j+1} = A_j^2``, so that X_j sums 2^j terms of
-    ``sum_k A^k W A^kT``; stops when the last increment is at round-off of X."""
-    X = np.array(W, dtype=float)
+def _gramians(A: np.ndarray, W_c: np.ndarray, W_o: np.ndarray, max_squarings: int = 60):
+    """The solutions of ``P = A P A^T + W_c`` and ``Q = A^T Q A + W_o`` (A stable) by the
+    squared Smith iteration, ``X_{j+1} = X_j + A_j X_j A_j^T`` with ``A_{j+1} = A_j^2`` shared
+    by both (X_j sums 2^j terms of ``sum_k A^k W A^kT``); each stops when its last increment is
+    at round-off of it."""
     Aj = np.array(A, dtype=float)
+    X = [np.array(W_c, dtype=float), np.array(W_o, dtype=float)]
+    done = [False, False]
     for _ in range(max_squarings):
-        inc = Aj @ X @ Aj.T
-        X += inc
-        if np.abs(inc).max() <= 1e-15 * np.abs(X).max():
-            return 0.5 * (X + X.T)
+        for i in range(2):
+            if not done[i]:
+                inc = Aj @ X[i] @ Aj.T if i == 0 else Aj.T @ X[i] @ Aj
+                X[i] += inc
+                done[i] = np.abs(inc).max() <= 1e-15 * np.abs(X[i]).max()
+        if all(done):
+            return tuple(0.5 * (x + x.T) for x in X)
         Aj = Aj @ Aj
-    raise np.linalg.LinAlgError(f"Stein equation: the squared Smith iteration did not converge in "
+    raise np.linalg.LinAlgError(f"Stein equations: the squared Smith iteration did not converge in "
                                 f"{max_squarings} squarings (spectral radius "
                                 f"{np.abs(np.linalg.eigvals(A)).max():.6f})")
+
+
+def _stein(A: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """The solution X of ``X = A X A^T + W`` (A stable), see :func:`_gramians`."""
+    return _gramians(A, W, np.zeros_like(A))[0]
 
 
 def _psd_factor(X: np.ndarray) -> np.ndarray:
@@ -242,8 +252,8 @@ def balanced_truncation(rom: ReducedSystem, tol: float = 1e-5, weights=None) -> 
     if not rom.stable:
         raise ValueError("balanced truncation needs a stable system (krylov_reduce(..., stabilise=True))")
     Bw = B * w
-    Lp = _psd_factor(_stein(A, Bw @ Bw.T))
-    Lq = _psd_factor(_stein(A.T, C.T @ C))
+    P, Q = _gramians(A, Bw @ Bw.T, C.T @ C)
+    Lp, Lq = _psd_factor(P), _psd_factor(Q)
     U, hsv, Vt = np.linalg.svd(Lq.T @ Lp, full_matrices=False)
     # bound[k]: 2 sum_{i >= k} sigma_i, the error bound when k states are kept
     bound = np.append(2.0 * np.cumsum(hsv[::-1])[::-1], 0.0)
