@@ -30,7 +30,7 @@ import warp as wp
 
 from . import _device, _forces, kernels
 from .gusts import Gust
-from .influence import Wake, normalwash_matrix
+from .influence import Wake
 from .lattice import Lattice, collocation_points, ring_vertices
 from .steady import SteadyCache, solve_with_wake, steady_wake
 
@@ -369,17 +369,16 @@ class UnsteadyState:
 
     def solve(self, vertices=None, vertex_velocities=None) -> UnsteadyForces:
         """Second half of a step (after :meth:`convect`): the new geometry, its bound circulation
-        and the loads at ``time + dt``.  See :func:`step` for the arguments."""
+        and the loads at ``time + dt``.  See :func:`step` for the arguments; here
+        ``vertex_velocities`` may also be a callable of no arguments that returns them: it is
+        called once the device work on the new geometry (influence matrix, wake induction) has
+        been queued, so that the caller's host work overlaps it."""
         if not self._convected:
             raise RuntimeError("convect() the wake before solve()")
         flow = self.flow
         dev = self.device
         old = self.lattice
         lat = old if vertices is None else old.with_vertices(_as_grids(vertices, old, "vertices"))
-        if vertex_velocities is None:
-            body = tuple(np.zeros_like(g) for g in lat.surfaces)
-        else:
-            body = _as_grids(vertex_velocities, lat, "vertex_velocities")
         t_new = self.time + flow.dt
         self.lattice = lat
         self._upload_rings(lat)
@@ -388,13 +387,33 @@ class UnsteadyState:
             wp.copy(self._wake[k], self._rings[k], dest_offset=0, src_offset=m * (n + 1),
                     count=n + 1)
 
-        # bound circulation from no penetration at the collocation points
+        # device work on the geometry, queued before the host work below: the influence matrix
+        # (unless the geometry is the last factorised one) and the wake's normal wash
         self._fill_segments(shed_in_wake=False)
         colloc = lat.collocation
+        key = tuple(r.tobytes() for r in lat.rings)
+        points = _device.vec3(colloc, dev)
+        aic = None
+        if key != self._lu_key:
+            aic = wp.zeros((lat.n_panels, lat.n_panels), dtype=wp.float64, device=dev)
+            normals = _device.vec3(lat.normals, dev)
+            for k, col0 in enumerate(lat.panel_offsets[:-1]):
+                _device.normalwash_into(aic, points, normals, self._rings[k], lat.symmetry,
+                                        lat.core_radius, int(col0), dev)
+        wake_wash = wp.zeros(colloc.shape[0], dtype=wp.vec3d, device=dev)
+        self._add_induced(wake_wash, points, [self._wake_set])
+
+        if callable(vertex_velocities):
+            vertex_velocities = vertex_velocities()
+        if vertex_velocities is None:
+            body = tuple(np.zeros_like(g) for g in lat.surfaces)
+        else:
+            body = _as_grids(vertex_velocities, lat, "vertex_velocities")
         body_colloc = np.concatenate([collocation_points(v).reshape(-1, 3) for v in body])
         relative = flow.external_velocity(colloc, t_new) - body_colloc
-        relative += self._induced(colloc, [self._wake_set])
-        gamma = self._solve_circulation(lat, -np.einsum("ij,ij->i", lat.normals, relative))
+        relative += wake_wash.numpy()
+        rhs = -np.einsum("ij,ij->i", lat.normals, relative)
+        gamma = self._solve_circulation(key, None if aic is None else aic.numpy(), rhs)
         if not np.all(np.isfinite(gamma)):
             raise np.linalg.LinAlgError(f"UVLM step at t = {t_new}: non-finite circulation")
         previous, before = self._gamma_history
@@ -452,22 +471,20 @@ class UnsteadyState:
             _forces.fill_segments(self._wake_set, self._wake, self._wake_gamma, self._zeros,
                                   self._zeros, self._on_plane, self.device)
 
-    def _solve_circulation(self, lattice: Lattice, rhs: np.ndarray) -> np.ndarray:
-        """Bound circulation from the normal-wash balance ``A gamma = rhs`` of ``lattice``.
+    def _solve_circulation(self, key: tuple, aic: np.ndarray | None, rhs: np.ndarray) -> np.ndarray:
+        """Bound circulation from the normal-wash balance ``aic gamma = rhs``.
 
-        The geometry of the last factorisation again (a rigid wing): its LU factors.  A new
-        geometry at the first solve after :meth:`convect`: a new factorisation.  A new geometry
-        at a later solve of the same step (a strong coupling's next pass, restored to the
-        convected state): GMRES preconditioned with the first solve's factors, to a relative
-        residual of 1e-13 (``SteadyCache``; a factorisation if it does not get there).  Which
-        path a solve takes depends on the step alone, so a run resumed from a snapshot taken
-        between steps repeats the same arithmetic.
+        ``key`` names the geometry (its ring vertices' bytes); ``aic`` is None when that is the
+        geometry of the last factorisation (a rigid wing): its LU factors then.  A new geometry
+        at the first solve after :meth:`convect`: a new factorisation.  A new geometry at a later
+        solve of the same step (a strong coupling's next pass, restored to the convected state):
+        GMRES preconditioned with the first solve's factors, to a relative residual of 1e-13
+        (``SteadyCache``; a factorisation if it does not get there).  Which path a solve takes
+        depends on the step alone, so a run resumed from a snapshot taken between steps
+        repeats the same arithmetic.
         """
-        key = tuple(r.tobytes() for r in lattice.rings)
-        if key == self._lu_key:
+        if aic is None:
             return scipy.linalg.lu_solve(self._lu, rhs)
-        aic = normalwash_matrix(lattice.collocation, lattice.normals, lattice.rings,
-                                lattice.symmetry, lattice.core_radius, self.device)
         cache = self._pass_cache
         if cache.lu is not None:
             factorisations = cache.factorisations
@@ -480,12 +497,6 @@ class UnsteadyState:
             gamma = scipy.linalg.lu_solve(cache.lu, rhs)
         self._lu, self._lu_key = cache.lu, key
         return gamma
-
-    def _induced(self, points: np.ndarray, sets) -> np.ndarray:
-        """Velocity (n, 3) m/s induced at host points by segment sets, as a host array."""
-        out = wp.zeros(points.shape[0], dtype=wp.vec3d, device=self.device)
-        self._add_induced(out, _device.vec3(points, self.device), sets)
-        return out.numpy()
 
     def _add_induced(self, out: wp.array, points: wp.array, sets) -> None:
         """``out += velocity induced at points by the segment sets`` (images included).
@@ -566,7 +577,7 @@ def step(state: UnsteadyState, vertices=None, vertex_velocities=None) -> Unstead
     # the arguments are checked before the wake moves
     if vertices is not None:
         _as_grids(vertices, state.lattice, "vertices")
-    if vertex_velocities is not None:
+    if vertex_velocities is not None and not callable(vertex_velocities):
         _as_grids(vertex_velocities, state.lattice, "vertex_velocities")
     state.convect()
     return state.solve(vertices, vertex_velocities)

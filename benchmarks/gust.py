@@ -41,17 +41,16 @@ SPEED, ALPHA_DEG, CHORD = 30.0, 5.0, 0.1
 def _stages():
     """(owner, attribute, label) of the stages ``--split`` times."""
     import structures
-    from aerowarp import _forces, unsteady
+    from aerowarp import _device, _forces, unsteady
     from stability import mapping
 
     U = unsteady.UnsteadyState
     return [(U, "convect", "aero: wake convection (free wake: wake-on-wake induction)"),
-            (unsteady, "normalwash_matrix", "aero: AIC kernel + download"),
+            (_device, "normalwash_into", "aero: AIC kernel"),
             (scipy.linalg, "lu_factor", "aero: host LU factor"),
             (aerowarp.SteadyCache, "solve", "aero: GMRES from the step's first LU (later passes)"),
             (scipy.linalg, "lu_solve", "aero: host LU solve"),
-            (U, "_induced", "aero: wake induction at the collocation points (+ transfers)"),
-            (U, "_add_induced", "aero: induction at the segment midpoints"),
+            (U, "_add_induced", "aero: induction at the collocation points and segment midpoints"),
             (_forces, "bound_forces", "aero: force kernels + download"),
             (U, "_fill_segments", "aero: segment fill"),
             (U, "_upload_rings", "aero: ring upload"),

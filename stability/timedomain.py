@@ -331,14 +331,23 @@ class AeroelasticStepper:
     def _aero_pass(self, q1: np.ndarray):
         v1 = self._rates(q1)
         shape = st.BeamState(self.beam, q1, v1)
-        J = self.strips.jacobian(shape)
         vertices = self.strips.vertices(shape)
-        velocities = (J @ v1).reshape(vertices.shape)
+        jacobian = []
+
+        def velocities():
+            # called by the UVLM once its device work on the new shape is queued: the strip
+            # Jacobian is built on the host meanwhile
+            t = _time.perf_counter()
+            jacobian.append(self.strips.jacobian(shape))
+            jacobian.append(_time.perf_counter() - t)
+            return (jacobian[0] @ v1).reshape(vertices.shape)
+
         t0 = _time.perf_counter()
         forces = self.aero.solve(vertices, velocities)
         t1 = _time.perf_counter()
+        J, t_jacobian = jacobian
         generalized = J.T @ self.strips.ring_transpose(forces.vertex_forces[0]).ravel()
-        self.timings["aero"] += t1 - t0
+        self.timings["aero"] += t1 - t0 - t_jacobian
         return forces, generalized
 
     # ------------------------------------------------------------------ step
