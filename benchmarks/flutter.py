@@ -1,5 +1,5 @@
 """Benchmark of the flutter analysis of the Pazy wing (skin on, M = 16, N = 30, 10-chord wake,
-16 modes, Krylov order 4 at reduced frequencies 0, 0.4, 1.2, then balanced truncation at 1e-5).
+16 modes, Krylov order 4 at reduced frequencies 0, 0.4, 1.2, then balanced truncation at 1e-6).
 
 1. Per-speed wall time of the deformed analysis at 5 deg as the sweep runs it, split by stage:
    static equilibrium (from the previous speed), structural linearisation, linear UVLM and its
@@ -24,8 +24,6 @@ import numpy as np
 
 import stability
 from stability.aeroelastic import linear_model
-from stability.reduction import balanced_truncation
-from stability.statespace import couple
 
 
 def main() -> None:
@@ -50,15 +48,12 @@ def main() -> None:
           f"{model.rom.n_states}, coupled states {model.system.A.shape[0]}):")
     for key in ("equilibrium", "structure", "uvlm", "reduction", "coupling", "eigenvalues", "total"):
         print(f"  {key:>12}: {statistics.median(s[key] for s in stages):7.3f} s")
-    weights = np.r_[np.ones(16), np.full(model.rom.B.shape[1] - 16, 43.0 / 0.05)]
+    model = linear_model(wing, 43.0, alpha_deg=5.0, equilibrium=eq)   # the default: balanced
     t = time.perf_counter()
-    balanced = balanced_truncation(model.rom, 1e-5, weights)
-    t1 = time.perf_counter()
-    system = couple(model.structure, balanced.A, balanced.B, balanced.C, balanced.D, balanced.dt, n_gust=1)
-    system.eigen()
-    t2 = time.perf_counter()
-    print(f"  balanced truncation (tol 1e-5) of the last: {t1 - t:.3f} s -> {balanced.n_states} states; "
-          f"eigenvalues then {t2 - t1:.3f} s")
+    model.system.eigen()
+    print(f"  with linear_model's balanced truncation (tol 1e-6): + {model.timings['balancing']:.3f} s -> "
+          f"{model.rom.n_states} aero states (from {model.rom.krylov_states}); eigenvalues then "
+          f"{time.perf_counter() - t:.3f} s")
     speeds = np.arange(10.0, 90.5, 1.0)
     t = time.perf_counter()
     res = stability.flutter_sweep(wing, speeds, alpha_deg=0.0, deformed=False, n_modes=16)

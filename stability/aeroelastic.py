@@ -211,24 +211,37 @@ class WakeProfiles:
         if len(lengths) != 1:
             raise ValueError(f"WakeProfiles needs the same wake rows on every surface, got {sorted(lengths)}")
         n_rows = lengths.pop()
-        profiles = []
+        # an orthonormal basis of the profiles, built as the Krylov spaces are (Arnoldi with
+        # two Gram-Schmidt passes): the raw powers R_z^i e_0 of nearby points are nearly
+        # dependent and would give their span only to a few digits
+        basis = np.zeros((n_rows, 0))
+
+        def add(v):
+            nonlocal basis
+            for _ in range(2):
+                v = v - basis @ (basis.T @ v)
+            norm = np.linalg.norm(v)
+            if norm > 1e-12 * np.sqrt(n_rows):
+                basis = np.column_stack([basis, v / norm])
+
         for z in points:
             z = complex(z)
-            p = np.eye(n_rows)[:, 0].astype(complex)
+            q = np.eye(n_rows)[:, 0].astype(complex)
+            krylov = []
             for _ in range(int(order)):
                 acc, out = 0.0, np.empty(n_rows, dtype=complex)
                 for r in range(n_rows):        # R_z: w_r = (v_r + w_{r-1}) / z
-                    acc = (p[r] + acc) / z
+                    acc = (q[r] + acc) / z
                     out[r] = acc
-                p = out
-                profiles.append(p.real)
+                for _ in range(2):             # complex Arnoldi: the same span, stably
+                    for k in krylov:
+                        out = out - k * np.vdot(k, out)
+                q = out / np.linalg.norm(out)
+                krylov.append(q)
+                add(q.real)
                 if abs(z.imag) >= 1e-14:
-                    profiles.append(p.imag)
-        profiles = np.column_stack(profiles)
-        # all left singular vectors: nearly dependent profiles (points close to each other)
-        # still span directions the Krylov vectors use with large, cancelling coefficients
-        self.profiles = np.linalg.svd(profiles / np.linalg.norm(profiles, axis=0),
-                                      full_matrices=False)[0]     # (L, q) orthonormal
+                    add(q.imag)
+        self.profiles = basis                  # (L, q) orthonormal
         self.n_bound = operator.n_bound
         self.columns = [n for _, n in operator.wake_shapes]
         self.n_rows = n_rows
@@ -275,7 +288,7 @@ def linear_model(
     krylov_frequencies=(0.0, 0.4, 1.2),
     damping_ratio: float = 0.0,
     stabilise: bool = True,
-    balance_tol: float | None = 1e-5,
+    balance_tol: float | None = 1e-6,
     convected_gust: bool = True,
     equilibrium: StaticEquilibrium | None = None,
     device: str = "cpu",
@@ -300,7 +313,8 @@ def linear_model(
         (:func:`~stability.reduction.balanced_truncation`) to the fewest states whose error
         bound is ``balance_tol`` of its largest Hankel singular value, the velocity and gust
         inputs weighted by ``V / b`` (a modal velocity counts as much as a displacement at
-        reduced frequency 1); None keeps the Krylov ROM. Needs ``stabilise``.
+        reduced frequency 1) and the root's forces and moments by the ratio of the modal forces'
+        largest steady gain to theirs; None keeps the Krylov ROM. Needs ``stabilise``.
     convected_gust : the gust input ``gust_w`` is the vertical gust velocity at the root's
         leading edge, reaching every lattice vertex at its own time ``(x - x_ref) / V`` later
         (a delay line of its samples, :class:`ConvectedGustSystem`); False: the same gust
@@ -352,7 +366,13 @@ def linear_model(
     if balance_tol is not None:
         weights = np.full(rom.B.shape[1], velocity / semichord)
         weights[:n_modes] = 1.0
-        rom = balanced_truncation(rom, balance_tol, weights)
+        # outputs: the root forces and moments brought to the modal forces' level of steady gain
+        gain = np.abs(rom.frequency_response(1.0) * weights).max(axis=1)
+        out_weights = np.ones(rom.C.shape[0])
+        for rows in (slice(n_modes, n_modes + 3), slice(n_modes + 3, n_modes + 6)):
+            if gain[rows].size:
+                out_weights[rows] = gain[:n_modes].max() / max(gain[rows].max(), 1e-300)
+        rom = balanced_truncation(rom, balance_tol, weights, out_weights)
     t4b = time.perf_counter()
     system = couple(structure, rom.A, rom.B, rom.C, rom.D, rom.dt, n_gust=1, gust_names=["gust_w"])
     t5 = time.perf_counter()

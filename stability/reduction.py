@@ -21,8 +21,8 @@ squared Smith iteration (matrix products only), the square-root method on their 
 truncation at the smallest order whose a-priori error bound ``2 sum(discarded Hankel singular
 values)`` is below ``tol`` times the largest Hankel singular value (Enns 1984; for discrete time,
 e.g. Antoulas 2005, ch. 7). The result is a Petrov-Galerkin projection of the Krylov model, stable
-and balanced; input ``weights`` set the relative importance of the input channels (the Gramians of
-``B diag(weights)``).
+and balanced; input and output weights set the relative importance of the channels (the Gramians
+of ``B diag(weights)`` and ``diag(output_weights) C``).
 """
 
 from __future__ import annotations
@@ -165,9 +165,14 @@ def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, to
                 break
             V[:, r:r + new.shape[1]] = new
             r += new.shape[1]
-            # the next moment from the newest directions of the complex sequence
-            w = system.solve_shifted(z.real if real else z,
-                                     np.ascontiguousarray(iso.expand(new)) if real else w)
+            # the next moment: at a complex point from the complex sequence; at a real one from
+            # its newest orthonormal directions, or, with a compression, from the raw sequence too
+            # (an orthonormal direction carries round-off, and with later points the other
+            # points' profiles, that the compression's range does not hold after a solve)
+            if real and compression is None:
+                w = system.solve_shifted(z.real, np.ascontiguousarray(new))
+            else:
+                w = system.solve_shifted(z.real if real else z, w)
     V_c = np.asfortranarray(V[:, :r])
     V = np.ascontiguousarray(iso.expand(V_c))     # the operator works on row blocks
     # V^T X = V_c^T compress(X) for any X: compress is the adjoint of expand
@@ -225,7 +230,8 @@ def _psd_factor(X: np.ndarray) -> np.ndarray:
     return U[:, keep] * np.sqrt(w[keep])
 
 
-def balanced_truncation(rom: ReducedSystem, tol: float = 1e-5, weights=None) -> ReducedSystem:
+def balanced_truncation(rom: ReducedSystem, tol: float = 1e-5, weights=None,
+                        output_weights=None) -> ReducedSystem:
     """Balanced truncation of a stable discrete-time reduced system (square-root method).
 
     Parameters
@@ -237,6 +243,7 @@ def balanced_truncation(rom: ReducedSystem, tol: float = 1e-5, weights=None) -> 
         Hankel singular value is a lower bound of its H-infinity norm).
     weights : (p,) positive input weights (default ones): the Gramians are those of
         ``B diag(weights)``; the returned B is unweighted.
+    output_weights : (q,) positive output weights (default ones), likewise for ``C``.
 
     Returns
     -------
@@ -249,10 +256,14 @@ def balanced_truncation(rom: ReducedSystem, tol: float = 1e-5, weights=None) -> 
     w = np.ones(B.shape[1]) if weights is None else np.asarray(weights, dtype=float)
     if w.shape != (B.shape[1],) or np.any(w <= 0) or not np.all(np.isfinite(w)):
         raise ValueError(f"weights: expected {B.shape[1]} positive values, got shape {w.shape}")
+    v = np.ones(C.shape[0]) if output_weights is None else np.asarray(output_weights, dtype=float)
+    if v.shape != (C.shape[0],) or np.any(v <= 0) or not np.all(np.isfinite(v)):
+        raise ValueError(f"output_weights: expected {C.shape[0]} positive values, got shape {v.shape}")
     if not rom.stable:
         raise ValueError("balanced truncation needs a stable system (krylov_reduce(..., stabilise=True))")
     Bw = B * w
-    P, Q = _gramians(A, Bw @ Bw.T, C.T @ C)
+    Cv = C * v[:, None]
+    P, Q = _gramians(A, Bw @ Bw.T, Cv.T @ Cv)
     Lp, Lq = _psd_factor(P), _psd_factor(Q)
     U, hsv, Vt = np.linalg.svd(Lq.T @ Lp, full_matrices=False)
     # bound[k]: 2 sum_{i >= k} sigma_i, the error bound when k states are kept
