@@ -155,7 +155,7 @@ class ConvectedGustSystem:
         self.dt = float(system.dt)
         self.n_structural = n_s
         n_d = B.shape[1] - n_s - 1
-        self.A = _DelayedOperator(system.A, B[:, n_s + 1:])
+        self.A = _DelayedOperator(system.A, np.ascontiguousarray(B[:, n_s + 1:]))
         n = self.A.n_states
         self.B = np.zeros((n, n_s + 1))
         self.B[:B.shape[0]] = B[:, :n_s + 1]
