@@ -8,8 +8,8 @@
 2. The deformed sweep 10-90 m/s in 1 m/s steps at 5 deg (``--sweep``; minutes).
 3. The straight-wing analysis: one linearisation, then 81 speeds rescaled.
 
-Run: ``python benchmarks/flutter.py [--sweep]`` (``OPENBLAS_NUM_THREADS=1`` on a 2-core machine:
-OpenBLAS's threads slow LAPACK's small dense factorisations there).
+Run: ``python benchmarks/flutter.py [--sweep]``. The analyses hold BLAS to one thread on the CPU
+(``AEROWARP_BLAS_THREADS``, default 1): on a 2-core machine OpenBLAS's threads contend with Warp's.
 """
 
 from __future__ import annotations

@@ -13,7 +13,9 @@ reduced-order model of it (:func:`~stability.reduction.krylov_reduce`, in the co
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -33,6 +35,36 @@ __all__ = ["LinearModel", "linear_model", "linear_system", "flutter_sweep", "res
            "convected_gust_maps", "ConvectedGustSystem", "WakeProfiles"]
 
 log = logging.getLogger(__name__)
+
+_blas_controller = None
+
+
+@contextlib.contextmanager
+def _blas_limit(device: str):
+    """Hold BLAS to ``AEROWARP_BLAS_THREADS`` threads (default 1; 0: no limit) on a CPU device.
+
+    On a machine with few cores the dense work here (shifted solves, Gram-Schmidt, the
+    eigenvalue problems) shares the cores with Warp's CPU kernels; OpenBLAS's own threads then
+    contend with them and its small LAPACK factorisations slow down (on 2 cores the deformed
+    Pazy analysis takes 2.8 s a speed with two BLAS threads and 2.1 s with one). On a GPU
+    device nothing is limited."""
+    env = os.environ.get("AEROWARP_BLAS_THREADS", "1")
+    try:
+        limit = int(env)
+    except ValueError:
+        limit = -1
+    if limit < 0:
+        raise ValueError(f"AEROWARP_BLAS_THREADS must be an integer >= 0, got {env!r}")
+    if limit == 0 or str(device).startswith("cuda"):
+        yield
+        return
+    global _blas_controller
+    if _blas_controller is None:
+        import scipy.linalg  # noqa: F401  (scipy's OpenBLAS loaded, so that it is controlled)
+        from threadpoolctl import ThreadpoolController
+        _blas_controller = ThreadpoolController()
+    with _blas_controller.limit(limits=limit, user_api="blas"):
+        yield
 
 
 @dataclass(frozen=True)
@@ -323,6 +355,16 @@ def linear_model(
     device : Warp device of the aerodynamics.
     """
     _check_conditions(velocity, density, alpha_deg)
+    with _blas_limit(device):
+        return _linear_model(wing, velocity, density, alpha_deg, deformed, gravity, n_modes, krylov_order,
+                             krylov_frequencies, damping_ratio, stabilise, balance_tol, convected_gust,
+                             equilibrium, device)
+
+
+def _linear_model(wing, velocity, density, alpha_deg, deformed, gravity, n_modes, krylov_order,
+                  krylov_frequencies, damping_ratio, stabilise, balance_tol, convected_gust, equilibrium,
+                  device) -> LinearModel:
+    """The body of :func:`linear_model` (arguments checked, BLAS threads held)."""
     timings = {}
     t0 = time.perf_counter()
     if deformed:
@@ -467,7 +509,8 @@ def flutter_sweep(
             system = rescaled(base, v)
             model = LinearModel(system, base.structure, base.rom, None, float(v), 0.0,
                                 {"coupling": time.perf_counter() - t0})
-        lam, vec = system.eigen()
+        with _blas_limit(kwargs.get("device", "cpu")):
+            lam, vec = system.eigen()
         na = system.n_aero
         idx = select_structural_modes(lam, vec, slice(na, na + 2 * n_modes), n_tracked)
         if idx.size < n_tracked:
