@@ -343,12 +343,12 @@ def test_chunked_grid_velocity_matches_the_grid_walk():
     rng = np.random.default_rng(1)
     pts = np.concatenate([state.lattice.collocation, rng.normal(size=(40, 3)),
                           state.wake().vertices[0].reshape(-1, 3)])
-    points = wp.array(pts, dtype=wp.vec3d)
+    points = wp.array(pts, dtype=wp.vec3d, device="cpu")
     sets = [state._bound, state._wake_set]
-    ref = wp.zeros(len(pts), dtype=wp.vec3d)
+    ref = wp.zeros(len(pts), dtype=wp.vec3d, device="cpu")
     _forces.add_velocity(ref, points, sets, state.lattice, "cpu")
     for threads in (unsteady._GPU_THREADS, 10):
-        got = wp.zeros(len(pts), dtype=wp.vec3d)
+        got = wp.zeros(len(pts), dtype=wp.vec3d, device="cpu")
         old, unsteady._GPU_THREADS = unsteady._GPU_THREADS, threads
         try:
             unsteady._add_grid_velocity_chunked(got, points, sets, state.lattice, "cpu", {})
