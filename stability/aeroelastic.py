@@ -365,7 +365,27 @@ def _linear_model(wing, velocity, density, alpha_deg, deformed, gravity, n_modes
                   krylov_frequencies, damping_ratio, stabilise, balance_tol, convected_gust, equilibrium,
                   device) -> LinearModel:
     """The body of :func:`linear_model` (arguments checked, BLAS threads held)."""
-    timings = {}
+    stage = _linearise(wing, velocity, density, alpha_deg, deformed, gravity, n_modes, damping_ratio,
+                       convected_gust, equilibrium, device)
+    return _reduce(stage, wing, krylov_order, krylov_frequencies, stabilise, balance_tol)
+
+
+@dataclass(frozen=True)
+class _Linearised:
+    """What the first stage of :func:`linear_model` hands to the second: the full-order model."""
+
+    velocity: float
+    structure: ModalStructure
+    projected: object
+    equilibrium: StaticEquilibrium | None
+    tip: float
+    reference: np.ndarray | None
+    timings: dict
+
+
+def _linearise(wing, velocity, density, alpha_deg, deformed, gravity, n_modes, damping_ratio,
+               convected_gust, equilibrium, device) -> _Linearised:
+    """Equilibrium, linear structure and the projected full-order linear UVLM (Warp work)."""
     t0 = time.perf_counter()
     if deformed:
         eq = static_equilibrium(wing, velocity, density, alpha_deg, gravity=gravity, initial=equilibrium,
@@ -399,9 +419,20 @@ def _linear_model(wing, velocity, density, alpha_deg, deformed, gravity, n_modes
     if convected_gust:
         projected = ConvectedGustSystem(projected, 2 * n_modes)
     t3 = time.perf_counter()
+    timings = dict(equilibrium=t1 - t0, structure=t3a - t2, uvlm=(t2 - t1) + (t3 - t3a))
+    return _Linearised(float(velocity), structure, projected, eq, tip, reference if convected_gust else None,
+                       timings)
+
+
+def _reduce(stage: _Linearised, wing, krylov_order, krylov_frequencies, stabilise, balance_tol) -> LinearModel:
+    """Krylov reduction, optional balanced truncation and coupling (dense work only: no Warp)."""
+    structure, projected, velocity = stage.structure, stage.projected, stage.velocity
+    n_modes = structure.n_modes
+    t3 = time.perf_counter()
     semichord = 0.5 * float(np.mean(wing.chord))
     points = tuple(np.exp(1j * k * velocity * projected.dt / semichord) for k in krylov_frequencies)
-    operator = projected.A.inner if convected_gust else projected.A
+    delayed = isinstance(projected, ConvectedGustSystem)
+    operator = projected.A.inner if delayed else projected.A
     profiles = WakeProfiles(operator, points, krylov_order, projected.A.n_states)
     rom = krylov_reduce(projected, krylov_order, points=points, stabilise=stabilise, compression=profiles)
     t4 = time.perf_counter()
@@ -418,10 +449,8 @@ def _linear_model(wing, velocity, density, alpha_deg, deformed, gravity, n_modes
     t4b = time.perf_counter()
     system = couple(structure, rom.A, rom.B, rom.C, rom.D, rom.dt, n_gust=1, gust_names=["gust_w"])
     t5 = time.perf_counter()
-    timings.update(equilibrium=t1 - t0, structure=t3a - t2, uvlm=(t2 - t1) + (t3 - t3a), reduction=t4 - t3,
-                   balancing=t4b - t4, coupling=t5 - t4b)
-    return LinearModel(system, structure, rom, eq, float(velocity), tip, timings,
-                       reference if convected_gust else None)
+    timings = dict(stage.timings, reduction=t4 - t3, balancing=t4b - t4, coupling=t5 - t4b)
+    return LinearModel(system, structure, rom, stage.equilibrium, velocity, stage.tip, timings, stage.reference)
 
 
 def rescaled(model: LinearModel, velocity: float) -> AeroelasticSystem:
@@ -464,6 +493,42 @@ def linear_system(wing: WingModel, velocity: float, density: float = 1.225, alph
     return linear_model(wing, velocity, density, alpha_deg, **kwargs).system.statespace()
 
 
+def _deformed_sweep(wing, velocities, density, alpha_deg, n_modes, modes, speeds, kwargs) -> list:
+    """The deformed sweep as a two-stage pipeline over the speeds: the main thread solves the
+    equilibrium and builds the full-order linear model of one speed (Warp kernels, its own CPU
+    threads) while a worker reduces, couples and solves the eigenvalue problem of the speed
+    before (dense algebra on one BLAS thread), so the two share the cores. Each equilibrium
+    starts from the previous one, as in a plain loop; the results are the same.
+    Returns, per speed, ``(modes(...), tip deflection, timings)``."""
+    import inspect
+    from concurrent.futures import ThreadPoolExecutor
+
+    opts = {k: p.default for k, p in inspect.signature(linear_model).parameters.items()
+            if p.default is not inspect.Parameter.empty}
+    unknown = set(kwargs) - (set(opts) - {"deformed", "n_modes", "equilibrium"})
+    if unknown:
+        raise TypeError(f"flutter_sweep: unexpected arguments {sorted(unknown)}")
+    opts.update(balance_tol=None)   # one eigenvalue problem per model: the Krylov ROM as it is
+    opts.update(kwargs)
+
+    def finish(stage):
+        model = _reduce(stage, wing, opts["krylov_order"], opts["krylov_frequencies"], opts["stabilise"],
+                        opts["balance_tol"])
+        return modes(model.system, stage.velocity), model.tip_deflection, model.timings
+
+    eq, futures = None, []
+    with _blas_limit(opts["device"]), ThreadPoolExecutor(max_workers=1) as pool:
+        for v in speeds:
+            _check_conditions(v, density, alpha_deg)
+            stage = _linearise(wing, v, density, alpha_deg, True, opts["gravity"], n_modes, opts["damping_ratio"],
+                               opts["convected_gust"], eq, opts["device"])
+            eq = stage.equilibrium
+            if futures:
+                futures[-1].result()    # at most two speeds in flight: one reducing, one building
+            futures.append(pool.submit(finish, stage))
+        return [f.result() for f in futures]
+
+
 def flutter_sweep(
     wing: WingModel,
     velocities,
@@ -479,7 +544,8 @@ def flutter_sweep(
     damping and frequency, onset and restabilisation speeds.
 
     ``deformed=True`` re-solves the static equilibrium at every speed (each from the previous one)
-    and linearises about it; ``deformed=False`` linearises the undeformed wing once, at the median
+    and linearises about it (building one speed's model while the previous one is reduced:
+    :func:`_deformed_sweep`); ``deformed=False`` linearises the undeformed wing once, at the median
     speed, and rescales that model to every speed (:func:`rescaled`). ``n_tracked`` modes (default
     ``n_modes``) are followed. A deformed sweep keeps the Krylov ROM (``balance_tol=None``
     unless given): each model serves one eigenvalue problem, which costs less on the Krylov
@@ -493,33 +559,37 @@ def flutter_sweep(
         raise ValueError("velocities must be an increasing 1-D array of at least two speeds")
     n_tracked = n_tracked or n_modes
     eigs, picked, shapes, tips, timings = [], [], [], [], []
-    eq = None
     base = None
-    if not deformed:  # one linearisation, rescaled to every speed
-        base = linear_model(wing, float(np.median(velocities)), density, alpha_deg, deformed=False,
-                            n_modes=n_modes, **kwargs)
-    for v in tqdm(velocities, desc=f"flutter, {alpha_deg:g} deg", unit="speed", disable=not progress, leave=False):
-        if base is None:
-            model = linear_model(wing, v, density, alpha_deg, deformed=True, n_modes=n_modes,
-                                 equilibrium=eq, **{"balance_tol": None, **kwargs})
-            eq = model.equilibrium
-            system = model.system
-        else:
-            t0 = time.perf_counter()
-            system = rescaled(base, v)
-            model = LinearModel(system, base.structure, base.rom, None, float(v), 0.0,
-                                {"coupling": time.perf_counter() - t0})
-        with _blas_limit(kwargs.get("device", "cpu")):
-            lam, vec = system.eigen()
+    device = kwargs.get("device", "cpu")
+
+    def modes(system, v):
+        """Eigenvalues and the tracked structural modes of one coupled system."""
+        t0 = time.perf_counter()
+        lam, vec = system.eigen()
         na = system.n_aero
         idx = select_structural_modes(lam, vec, slice(na, na + 2 * n_modes), n_tracked)
         if idx.size < n_tracked:
             raise RuntimeError(f"only {idx.size} oscillatory structural modes at {v} m/s")
+        return lam, lam[idx], vec[na:na + n_modes, idx], time.perf_counter() - t0
+
+    speeds = tqdm(velocities, desc=f"flutter, {alpha_deg:g} deg", unit="speed", disable=not progress, leave=False)
+    if not deformed:  # one linearisation, rescaled to every speed
+        base = linear_model(wing, float(np.median(velocities)), density, alpha_deg, deformed=False,
+                            n_modes=n_modes, **kwargs)
+        results = []
+        with _blas_limit(device):
+            for v in speeds:
+                t0 = time.perf_counter()
+                system = rescaled(base, v)
+                results.append((modes(system, v), 0.0, {"coupling": time.perf_counter() - t0}))
+    else:
+        results = _deformed_sweep(wing, velocities, density, alpha_deg, n_modes, modes, speeds, kwargs)
+    for (lam, lam_picked, shape, t_eig), tip, stage_timings in results:
         eigs.append(lam)
-        picked.append(lam[idx])
-        shapes.append(vec[na:na + n_modes, idx])
-        tips.append(model.tip_deflection)
-        timings.append(model.timings)
+        picked.append(lam_picked)
+        shapes.append(shape)
+        tips.append(tip)
+        timings.append(dict(stage_timings, eigenvalues=t_eig))
     tracked = track_modes(picked, shapes)
     damping = -tracked.real / np.abs(tracked)
     freq = tracked.imag / (2 * np.pi)

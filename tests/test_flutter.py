@@ -7,7 +7,7 @@ import aerowarp
 import stability
 import structures as st
 from aerowarp.linear import LinearUVLM
-from stability.aeroelastic import _gust_map, linear_model, rescaled
+from stability.aeroelastic import _blas_limit, _gust_map, linear_model, rescaled
 from stability.flutter import select_structural_modes
 from stability.linear import ModalStructure
 from stability.reduction import balanced_truncation, frequency_response_error, krylov_reduce
@@ -120,6 +120,25 @@ def test_balanced_rom_keeps_the_full_order_flutter_mode():
     assert abs(_torsion_eigenvalue(coupled, n) - exact) / abs(exact) < 1e-5
     check = [np.exp(1j * k * full_sys.dt * 75.0 / 0.05) for k in (0.1, 0.2, 0.3, 0.5, 0.8, 1.0)]
     assert frequency_response_error(full_sys, bt, check).max() < 2e-5
+
+
+def test_pipelined_deformed_sweep_equals_the_plain_loop():
+    """The deformed sweep builds one speed's model while the previous one is reduced; its
+    eigenvalues are those of linear_model chained over the speeds (each equilibrium from the
+    previous one, the Krylov ROM), to the last bit; an unknown argument is refused."""
+    wing = stability.cases.pazy(skin=True, n_chord=6, n_span=15, wake_length_chords=4.0)
+    speeds = [30.0, 35.0, 40.0]
+    res = stability.flutter_sweep(wing, speeds, alpha_deg=3.0, deformed=True, n_modes=4)
+    eq = None
+    for i, v in enumerate(speeds):
+        model = linear_model(wing, v, alpha_deg=3.0, deformed=True, n_modes=4, equilibrium=eq, balance_tol=None)
+        eq = model.equilibrium
+        with _blas_limit("cpu"):            # the sweep's BLAS threads: the same round-off
+            lam = model.system.eigen()[0]
+        np.testing.assert_array_equal(np.sort_complex(res.eigenvalues[i, :lam.size]), np.sort_complex(lam))
+        assert res.tip_deflection[i] == model.tip_deflection
+    with pytest.raises(TypeError, match="krylov_ordr"):
+        stability.flutter_sweep(wing, speeds, alpha_deg=3.0, deformed=True, n_modes=4, krylov_ordr=3)
 
 
 def test_linear_system_is_a_named_statespace():
