@@ -367,6 +367,7 @@ class AeroelasticStepper:
         history: list[float] = []
         res_old = None
         omega = self._omega
+        new = None
         for it in range(1, self.settings.max_subiterations + 1):
             if it > 1:
                 self.aero.restore(convected)
@@ -374,7 +375,7 @@ class AeroelasticStepper:
             loads = st.Loads(generalized=generalized) + self._extra
             t0 = _time.perf_counter()
             try:
-                new = self.integrator.step(self.beam_state, loads)
+                new = self.integrator.step(self.beam_state, loads, guess=new)
             except st.ConvergenceError as err:
                 raise AeroelasticConvergenceError(
                     f"beam step failed at t = {self.time + self.dt:.6g} s (pass {it})", history) from err

@@ -108,18 +108,24 @@ class GeneralizedAlpha:
             qdd[free[massive]] = spla.spsolve(Mm.tocsc(), -r[massive])
         return BeamState(self.beam, state.q, state.qd, qdd, loads=loads, time=time, accel=qdd)
 
-    def step(self, state: BeamState, loads: Loads | None = None) -> BeamState:
+    def step(self, state: BeamState, loads: Loads | None = None,
+             guess: BeamState | None = None) -> BeamState:
         """Advance ``state`` by one step under ``loads`` (applied at the new time).
 
         Pure: ``state`` is not changed, so a coupled code may call it again from the same state
-        with updated loads (sub-iterations of a strong coupling).
+        with updated loads (sub-iterations of a strong coupling). ``guess``, the result of such an
+        earlier call for the same step, starts Newton from its accelerations instead of those of
+        ``state`` (fewer iterations when the loads changed little).
         """
         am, af, gamma, beta = self.coefficients
         h = self.dt
         c = (1 - af) / (1 - am)
         free = self.beam.free_dofs
         q0, v0, qdd0, a0 = state.q, state.qd, state.qdd, state.accel
-        x = qdd0.copy()  # unknown: the new accelerations
+        if guess is not None and (guess.beam.n_dof != self.beam.n_dof
+                                  or abs(guess.time - (state.time + h)) > 1e-9 * max(h, abs(guess.time))):
+            raise ValueError("guess must be a result of this step (same beam, time t + dt)")
+        x = (qdd0 if guess is None else guess.qdd).copy()  # unknown: the new accelerations
 
         def kinematics(x):
             a1 = (af * qdd0 - am * a0 + (1 - af) * x) / (1 - am)

@@ -82,3 +82,20 @@ def test_bad_settings():
         st.GeneralizedAlpha(beam, dt=0.0)
     with pytest.raises(ValueError, match="rho_inf must be in"):
         st.GeneralizedAlpha(beam, dt=1e-3, rho_inf=1.5)
+
+
+def test_step_from_a_guess_converges_to_the_same_state_in_fewer_iterations():
+    """A strong coupling calls the step again with updated loads: started from the previous
+    call's accelerations, Newton reaches the same state (to its tolerance) in fewer iterations."""
+    beam = st.pazy_beam()
+    integ = st.GeneralizedAlpha(beam, dt=4e-4)
+    rng = np.random.default_rng(3)
+    s0 = integ.initial(st.BeamState(beam, st.solve_static(beam, tip_force=[0, 0, 5.0]).q))
+    first = integ.step(s0, st.Loads(generalized=0.05 * rng.standard_normal(beam.n_dof)))
+    loads = st.Loads(generalized=first.loads.generalized * 1.001)   # the next pass: 0.1 % change
+    cold = integ.step(s0, loads)
+    warm = integ.step(s0, loads, guess=first)
+    assert len(warm.residual_history) < len(cold.residual_history)
+    np.testing.assert_allclose(warm.q, cold.q, rtol=0, atol=1e-10 * np.abs(cold.q).max())
+    with pytest.raises(ValueError, match="guess must be a result of this step"):
+        integ.step(first, loads, guess=first)
