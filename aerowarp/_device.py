@@ -31,7 +31,8 @@ _warmed: set = set()
 
 
 def cpu_threads() -> int:
-    """Threads the CPU kernels are split over: ``AEROWARP_CPU_THREADS`` or the usable cores."""
+    """Threads aerowarp splits its CPU kernels over: ``AEROWARP_CPU_THREADS`` if set, else the
+    number of cores this process may use."""
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:          # not on Linux
@@ -57,7 +58,12 @@ _blas_controller = None
 
 @contextlib.contextmanager
 def blas_threads(device: str):
-    """Hold BLAS to ``AEROWARP_BLAS_THREADS`` threads (default 1) while CPU kernels may run."""
+    """Context manager: BLAS on ``AEROWARP_BLAS_THREADS`` threads (default 1) for CPU work.
+
+    aerowarp's solvers use it around their own work on a CPU device; a script that mixes its
+    own BLAS-heavy steps with aerowarp CPU kernels may use it too. Does nothing for a CUDA
+    device (the host's BLAS then works alone) or with ``AEROWARP_BLAS_THREADS=0``.
+    """
     limit = 0 if str(device).startswith("cuda") else _positive_env("AEROWARP_BLAS_THREADS", 1, 0)
     if limit == 0:
         yield

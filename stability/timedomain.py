@@ -353,6 +353,10 @@ class AeroelasticStepper:
     # ------------------------------------------------------------------ step
     def step(self) -> StepResult:
         """Advance one time step ``dt``; returns the new state and the loads."""
+        with aerowarp.blas_threads(self.device):   # OpenBLAS workers would take the kernels' cores
+            return self._step()
+
+    def _step(self) -> StepResult:
         t_start = _time.perf_counter()
         aero_before, struct_before = self.timings["aero"], self.timings["structure"]
         free = self._free
