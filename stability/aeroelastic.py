@@ -13,9 +13,7 @@ reduced-order model of it (:func:`~stability.reduction.krylov_reduce`, in the co
 
 from __future__ import annotations
 
-import contextlib
 import logging
-import os
 import time
 from dataclasses import dataclass, field
 
@@ -35,37 +33,6 @@ __all__ = ["LinearModel", "linear_model", "linear_system", "flutter_sweep", "res
            "convected_gust_maps", "ConvectedGustSystem", "WakeProfiles"]
 
 log = logging.getLogger(__name__)
-
-_blas_controller = None
-
-
-@contextlib.contextmanager
-def _blas_limit(device: str):
-    """Hold BLAS to ``AEROWARP_BLAS_THREADS`` threads (default 1; 0: no limit) on a CPU device.
-
-    On a machine with few cores the dense work here (shifted solves, Gram-Schmidt, the
-    eigenvalue problems) shares the cores with Warp's CPU kernels; OpenBLAS's own threads then
-    contend with them and its small LAPACK factorisations slow down (on 2 cores the deformed
-    Pazy analysis takes 2.8 s a speed with two BLAS threads and 2.1 s with one). On a GPU
-    device nothing is limited."""
-    env = os.environ.get("AEROWARP_BLAS_THREADS", "1")
-    try:
-        limit = int(env)
-    except ValueError:
-        limit = -1
-    if limit < 0:
-        raise ValueError(f"AEROWARP_BLAS_THREADS must be an integer >= 0, got {env!r}")
-    if limit == 0 or str(device).startswith("cuda"):
-        yield
-        return
-    global _blas_controller
-    if _blas_controller is None:
-        import scipy.linalg  # noqa: F401  (scipy's OpenBLAS loaded, so that it is controlled)
-        from threadpoolctl import ThreadpoolController
-        _blas_controller = ThreadpoolController()
-    with _blas_controller.limit(limits=limit, user_api="blas"):
-        yield
-
 
 @dataclass(frozen=True)
 class LinearModel:
@@ -355,7 +322,7 @@ def linear_model(
     device : Warp device of the aerodynamics.
     """
     _check_conditions(velocity, density, alpha_deg)
-    with _blas_limit(device):
+    with aerowarp.blas_threads(device):
         return _linear_model(wing, velocity, density, alpha_deg, deformed, gravity, n_modes, krylov_order,
                              krylov_frequencies, damping_ratio, stabilise, balance_tol, convected_gust,
                              equilibrium, device)
@@ -517,7 +484,7 @@ def _deformed_sweep(wing, velocities, density, alpha_deg, n_modes, modes, speeds
         return modes(model.system, stage.velocity), model.tip_deflection, model.timings
 
     eq, futures = None, []
-    with _blas_limit(opts["device"]), ThreadPoolExecutor(max_workers=1) as pool:
+    with aerowarp.blas_threads(opts["device"]), ThreadPoolExecutor(max_workers=1) as pool:
         for v in speeds:
             _check_conditions(v, density, alpha_deg)
             stage = _linearise(wing, v, density, alpha_deg, True, opts["gravity"], n_modes, opts["damping_ratio"],
@@ -577,7 +544,7 @@ def flutter_sweep(
         base = linear_model(wing, float(np.median(velocities)), density, alpha_deg, deformed=False,
                             n_modes=n_modes, **kwargs)
         results = []
-        with _blas_limit(device):
+        with aerowarp.blas_threads(device):
             for v in speeds:
                 t0 = time.perf_counter()
                 system = rescaled(base, v)

@@ -7,7 +7,7 @@ import aerowarp
 import stability
 import structures as st
 from aerowarp.linear import LinearUVLM
-from stability.aeroelastic import _blas_limit, _gust_map, linear_model, rescaled
+from stability.aeroelastic import _gust_map, linear_model, rescaled
 from stability.flutter import select_structural_modes
 from stability.linear import ModalStructure
 from stability.reduction import balanced_truncation, frequency_response_error, krylov_reduce
@@ -133,7 +133,7 @@ def test_pipelined_deformed_sweep_equals_the_plain_loop():
     for i, v in enumerate(speeds):
         model = linear_model(wing, v, alpha_deg=3.0, deformed=True, n_modes=4, equilibrium=eq, balance_tol=None)
         eq = model.equilibrium
-        with _blas_limit("cpu"):            # the sweep's BLAS threads: the same round-off
+        with aerowarp.blas_threads("cpu"):  # the sweep's BLAS threads: the same round-off
             lam = model.system.eigen()[0]
         np.testing.assert_array_equal(np.sort_complex(res.eigenvalues[i, :lam.size]), np.sort_complex(lam))
         assert res.tip_deflection[i] == model.tip_deflection

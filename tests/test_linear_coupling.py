@@ -165,27 +165,3 @@ def test_wake_profile_compression_gives_the_same_rom():
     y = rng.normal(size=(profiles.n_compressed, 3))
     np.testing.assert_allclose(profiles.compress(profiles.expand(y)), y, rtol=0, atol=1e-14)
 
-
-def test_blas_threads_are_held_during_the_analysis(monkeypatch):
-    """The linear analyses hold BLAS to AEROWARP_BLAS_THREADS threads on a CPU device (default 1),
-    leave it alone on a GPU device or with 0, and reject a value that is not a count."""
-    from threadpoolctl import threadpool_info
-
-    from stability.aeroelastic import _blas_limit
-
-    def blas():
-        return {lib["filepath"]: lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"}
-
-    before = blas()
-    with _blas_limit("cpu"):
-        assert set(blas().values()) == {1}
-    assert blas() == before
-    with _blas_limit("cuda:0"):
-        assert blas() == before
-    monkeypatch.setenv("AEROWARP_BLAS_THREADS", "0")
-    with _blas_limit("cpu"):
-        assert blas() == before
-    monkeypatch.setenv("AEROWARP_BLAS_THREADS", "two")
-    with pytest.raises(ValueError, match="AEROWARP_BLAS_THREADS"):
-        with _blas_limit("cpu"):
-            pass
