@@ -146,7 +146,8 @@ def solve_with_wake(lat: Lattice, v_inf: np.ndarray, wake_grids, device: str,
                                lat.core_radius, device)
     shapes = [(w.shape[0] - 1, w.shape[1] - 1) for w in wake_grids]
     kutta = kutta_matrix(lat, shapes)
-    matrix = a_bound + a_wake @ kutta
+    matrix = a_bound.copy()     # + a_wake @ kutta: each wake column onto its trailing-edge ring's
+    np.add.at(matrix, (slice(None), kutta.argmax(axis=1)), a_wake)
     rhs = -lat.normals @ v_inf
     gamma = scipy.linalg.solve(matrix, rhs) if cache is None else cache.solve(matrix, rhs)
     if not np.all(np.isfinite(gamma)):

@@ -69,6 +69,8 @@ class ModalStructure:
         root, G) per modal coordinate from the beam's elastic forces and the load stiffness.
     root_force_gain : (6, 3 n_v) minus the clamp node's share of forces at the ring vertices:
         the reaction's direct aerodynamic part (G).
+    root_mass : (6, n_modes) change of the clamp's reaction per modal acceleration (kg, kg m):
+        the consistent mass coupling of the elements at the clamp.
     beam, state, strips : what it was built from.
     """
 
@@ -83,6 +85,7 @@ class ModalStructure:
     tip_gain: np.ndarray
     root_stiffness: np.ndarray
     root_force_gain: np.ndarray
+    root_mass: np.ndarray
     beam: st.Beam
     state: st.BeamState
     strips: StripMap
@@ -124,8 +127,9 @@ class ModalStructure:
         tip = 6 * beam.tip_node + np.arange(3)
         full = np.zeros((beam.n_dof, n_modes))
         full[free] = phi
+        M_root = st.assembler(beam).clamped_mass_rows(state.q)
         return cls(Mr, Cr, Kr, freq, phi, vertex_gain, force_gain, ring_force_gain, full[tip],
-                   K_root @ phi, root_force_gain, beam, state, strips)
+                   K_root @ phi, root_force_gain, M_root @ phi, beam, state, strips)
 
     @property
     def n_modes(self) -> int:

@@ -78,8 +78,9 @@ def couple(structure: ModalStructure, aero_A: np.ndarray, aero_B: np.ndarray, ae
     gust (n_gust)]`` and whose outputs are the ``n`` modal forces (see the module docstring),
     optionally followed by the 6 components of the root's aerodynamic share
     (``structure.root_force_gain``), which add the clamp's reaction to the outputs
-    (``root_Fx .. root_Mz``: N and N m about the root, G frame; the elastic part through
-    ``structure.root_stiffness``, quasi-static in the inertia of the first element)."""
+    (``root_Fx .. root_Mz``: N and N m about the root, G frame: the elastic part through
+    ``structure.root_stiffness``, the inertia of the elements at the clamp through
+    ``structure.root_mass`` times the modal accelerations of the equations of motion)."""
     n = structure.n_modes
     Aa, Ba, Ca_all, Da_all = (np.asarray(m, dtype=float) for m in (aero_A, aero_B, aero_C, aero_D))
     na = Aa.shape[0]
@@ -109,9 +110,14 @@ def couple(structure: ModalStructure, aero_A: np.ndarray, aero_B: np.ndarray, ae
     if n_root:
         # reaction at the clamp: the beam's elastic (and load) stiffness rows plus the root's
         # share of the aerodynamic forces, y = Ca_r xa + Ds_r s + Dg_r g with s = s~ + Tg g
-        Ds_r = Da_all[n:, : 2 * n] + np.hstack([structure.root_stiffness, np.zeros((6, n))])
-        Dg_r = Da_all[n:, 2 * n:]
-        C = np.vstack([C, np.hstack([Ca_all[n:], Ds_r])])
+        # plus its inertia, root_mass eta'' with M eta'' = Q - K eta - C eta' at the same step
+        inertia = np.linalg.solve(structure.M.T, structure.root_mass.T).T      # root_mass M^-1
+        Ds_q = Ds - np.hstack([structure.K, structure.C])
+        Ds_r = (Da_all[n:, : 2 * n] + np.hstack([structure.root_stiffness, np.zeros((6, n))])
+                + inertia @ Ds_q)
+        Ca_r = Ca_all[n:] + inertia @ Ca
+        Dg_r = Da_all[n:, 2 * n:] + inertia @ Dg
+        C = np.vstack([C, np.hstack([Ca_r, Ds_r])])
         D = np.vstack([D, Ds_r @ Tg + Dg_r if n_gust else np.zeros((6, 0))])
         outputs += ["root_Fx", "root_Fy", "root_Fz", "root_Mx", "root_My", "root_Mz"]
     inputs = list(gust_names or [f"gust{i}" for i in range(n_gust)])

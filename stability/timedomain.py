@@ -431,9 +431,10 @@ class AeroelasticStepper:
 
     def root_loads(self) -> tuple[np.ndarray, np.ndarray]:
         """(force (3,) N, moment (3,) N m) G frame, at the clamp (about the root node): the
-        elastic internal forces of the root section at the current shape."""
+        clamped node's residual at the current state, elastic and inertia forces of the elements
+        at the clamp less the loads applied there."""
         s = self.beam_state
-        return st.assembler(self.beam).reactions(s.q, s.loads)
+        return st.assembler(self.beam).reactions(s.q, s.loads, s.qd, s.qdd)
 
 
 # ---------------------------------------------------------------------------- history
@@ -452,8 +453,9 @@ class TimeHistory:
     lift : (n_t,) N, meshed half, normal to the free stream (+z).
     aero_force : (n_t, 3) N, G frame, total aerodynamic force on the meshed half.
     root_force, root_moment : (n_t, 3) N, N m, G frame: the reaction the clamp exerts on the wing
-        (moment about the root node), from the elastic internal forces of the root section at the
-        current shape (the sign convention of ``StaticEquilibrium.root_force``: minus the lift).
+        (moment about the root node), from the elastic and inertia forces of the elements at the
+        clamp at the current state (the sign convention of ``StaticEquilibrium.root_force``:
+        minus the lift at rest).
     beam_states : list of structures.BeamState at the output steps.
     wake : list of aerowarp Wake snapshots at the output steps (empty unless asked for).
     subiterations : (n_t,) coupling passes per output step (0 at t = 0).

@@ -219,7 +219,22 @@ class Assembler:
         self._check(q=q)
         res = (loads or Loads()).resolved(self.beam)
         el = self._el_static(q[self.element_dofs].T, self._element_data(q, res))
-        blocks = _blocks(el[1], self.beam.n_elements, self.nd)
+        return self._root_rows(_blocks(el[1], self.beam.n_elements, self.nd))
+
+    def clamped_mass_rows(self, q: np.ndarray) -> np.ndarray:
+        """d(residual at the clamped node)/d(free accelerations) at ``q`` (at rest): (6, n_free).
+
+        The inertia part of the linearised reaction: the consistent mass coupling of the
+        elements at the clamp (the lumped masses at the clamped node act on it alone).
+        """
+        self._check(q=q)
+        zero = np.zeros(self.beam.n_dof)
+        res = Loads().resolved(self.beam)
+        ed = self.element_dofs.T
+        el = self._el_dynamic(q[ed], zero[ed], zero[ed], self._element_data(q, res))
+        return self._root_rows(_blocks(el[3], self.beam.n_elements, self.nd))
+
+    def _root_rows(self, blocks) -> np.ndarray:
         root = 6 * self.beam.clamped_node + np.arange(6)
         rows = np.zeros((6, self.beam.n_dof))
         for e in np.flatnonzero(np.isin(self.element_dofs, root).any(axis=1)):
@@ -228,16 +243,28 @@ class Assembler:
             np.add.at(rows, (slice(None), dofs), blocks[e][local])
         return rows[:, self.free]
 
-    def reactions(self, q: np.ndarray, loads: Loads | None) -> tuple[np.ndarray, np.ndarray]:
-        """Force (N) and moment (N m) the clamp exerts on the beam at ``q`` in equilibrium, G frame.
+    def reactions(self, q: np.ndarray, loads: Loads | None, qd: np.ndarray | None = None,
+                  qdd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Force (N) and moment (N m) the clamp exerts on the beam at ``q``, G frame.
 
         The clamped node's residual: internal minus applied forces there, which the support
         balances; the moment is about the clamped node (its CRV is zero, so the generalised force
-        is the moment itself).
+        is the moment itself). In motion, with the rates ``qd`` and ``qdd``, the residual
+        includes the inertia forces of the elements at the clamp.
         """
         res = (loads or Loads()).resolved(self.beam)
-        el = self._el_static(q[self.element_dofs].T, self._element_data(q, res))
-        nd = self._nd_static(q.reshape(-1, 6).T, self._node_data(res))
+        if qd is None and qdd is None:
+            el = self._el_static(q[self.element_dofs].T, self._element_data(q, res))
+            nd = self._nd_static(q.reshape(-1, 6).T, self._node_data(res))
+        else:
+            zero = np.zeros(self.beam.n_dof)
+            qd = zero if qd is None else qd
+            qdd = zero if qdd is None else qdd
+            self._check(q=q, qd=qd, qdd=qdd)
+            ed = self.element_dofs.T
+            el = self._el_dynamic(q[ed], qd[ed], qdd[ed], self._element_data(q, res))
+            nq = lambda x: x.reshape(-1, 6).T  # noqa: E731
+            nd = self._nd_dynamic(nq(q), nq(qd), nq(qdd), self._node_data(res))
         r = self._full_vector(el[0], nd[0], res)
         root = 6 * self.beam.clamped_node
         return r[root:root + 3].copy(), r[root + 3:root + 6].copy()

@@ -159,3 +159,31 @@ def test_tangent_past_pi_is_finite_and_consistent(element_nodes, n_elements):
     assert np.abs(a.r).max() < 1e-8  # an equilibrium (N, N m): the roll of the verification tests
     K_fd = central_difference(_static_residual(asm, state.loads), state.q, asm.free, H)
     assert relative_error(K, K_fd) < RTOL
+
+
+def test_clamped_mass_rows_are_the_inertia_of_the_reaction():
+    """The clamp's reaction in motion (``reactions`` with accelerations) is linear in the
+    accelerations with the matrix ``clamped_mass_rows`` (about a deformed state). A beam of
+    distributed mass: the Pazy beam's masses are lumped at its nodes, whose inertia at the clamp
+    acts on the clamped node alone (zero rows)."""
+    beam = st.Beam.uniform(length=1.0, n_elements=8, EA=1e7, GA=1e7, GJ=50.0, EI_flap=100.0,
+                           EI_edge=1e4, mass_per_length=0.5, torsional_inertia=1e-3,
+                           cg=(0.02, 0.0))
+    state = st.solve_static(beam, tip_force=[0.0, 0.0, 5.0])
+    asm = st.assembler(beam)
+    rows = asm.clamped_mass_rows(state.q)
+    free = beam.free_dofs
+    zero = np.zeros(beam.n_dof)
+    f0, m0 = asm.reactions(state.q, None, zero, zero)
+    rng = np.random.default_rng(2)
+    qdd = np.zeros(beam.n_dof)
+    qdd[free] = rng.standard_normal(free.size)
+    f1, m1 = asm.reactions(state.q, None, zero, qdd)
+    np.testing.assert_allclose(np.concatenate([f1 - f0, m1 - m0]), rows @ qdd[free], rtol=1e-10,
+                               atol=1e-12 * np.abs(rows).max())
+    # only the element at the clamp couples: the consistent mass of a quadratic element,
+    # m L_e / 30 [[4, 2, -1], [2, 16, 2], [-1, 2, 4]], gives the lateral force at the clamp per
+    # acceleration of the element's middle node m L_e / 15 (0.5 kg/m x 0.125 m / 15)
+    assert 0 < np.abs(rows).max() < beam.total_mass
+    assert rows[2, 2] == pytest.approx(0.5 * 0.125 / 15, rel=1e-9)
+    assert rows[2, 6 + 2] == pytest.approx(-0.5 * 0.125 / 30, rel=1e-9)

@@ -103,5 +103,22 @@ def test_short_gust_matches_the_nonlinear_response(pazy_small):
     assert zn.max() == pytest.approx(zl.max(), rel=0.02)
     assert abs(t[np.argmax(zn)] - t[np.argmax(zl)]) <= 0.02 * period
     assert np.abs(zl - zn).max() < 0.005 * zn.max()
+
+    # root loads, elastic and inertia parts on both sides: the peak shear within 2 % at the
+    # same step (measured 1.4 %), the root bending moment's peak within 1 % (measured 0.3 %).
+    # While the 3.3 ms gust acts, modes above the 16 of the linear model carry part of the root
+    # shear (26 % of the peak at 2 ms); from 10 ms on the histories agree to 1.8 % of the peak.
+    sys_ = model.system.statespace()
+    out = control.forced_response(sys_, T=t, U=u).outputs
+    fz_l = out[sys_.output_labels.index("root_Fz")]
+    fz_n = hist.root_force[:, 2] - hist.root_force[0, 2]
+    mx_l = out[sys_.output_labels.index("root_Mx")]
+    mx_n = hist.root_moment[:, 0] - hist.root_moment[0, 0]
+    peak = np.argmax(np.abs(fz_n))
+    assert fz_l[np.argmax(np.abs(fz_l))] == pytest.approx(fz_n[peak], rel=0.02)
+    assert np.argmax(np.abs(fz_l)) == peak
+    assert mx_l[np.argmax(np.abs(mx_l))] == pytest.approx(mx_n[np.argmax(np.abs(mx_n))], rel=0.01)
+    late = t >= 0.01
+    assert np.abs(fz_l - fz_n)[late].max() < 0.03 * np.abs(fz_n[peak])
     uniform = stability.linear_model(pazy_small, speed, 1.225, 0.0, convected_gust=False)
     assert np.abs(tip(uniform.system) - zn).max() > 0.05 * zn.max()
