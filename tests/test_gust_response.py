@@ -22,8 +22,10 @@ from stability.timedomain import (AeroelasticStepper, Checkpoint, CouplingSettin
 @dataclass(frozen=True, kw_only=True)
 class UniformPulse(aerowarp.Gust):
     """A vertical gust uniform in space, ``w(t) = amplitude/2 (1 - cos(2 pi t / duration))`` for
-    0 <= t <= duration: the field the linear system's ``gust_w`` input stands for (no convection
-    delay across the lattice)."""
+    0 <= t <= duration: the field of the linear system's ``gust_w`` input with
+    ``convected_gust=False``. The default, convected input delays it across the chord by 3.3 ms
+    at 30 m/s, small against the 50 ms pulse used here (tests/test_linear_gust.py checks the
+    convected input against a convected gust)."""
 
     amplitude: float = 1.0
     duration: float = 1.0
