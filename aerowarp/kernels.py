@@ -510,22 +510,18 @@ def _velocity_inv(r1: wp.vec3d, i1: wp.float64, r2: wp.vec3d, i2: wp.float64,
 
 
 @functools.lru_cache(maxsize=None)
-def grid_velocity_kernel(block: int):
-    """Velocity induced at points by one grid of segments with net circulation.
-
-    ``kernel(points, rings, seg_gamma, symmetry, core2, out)`` adds to ``out[p]`` the
-    velocity of the grid's segments (``seg_gamma`` in kernels.grid_segments order: spanwise
-    ``i n + j``, then chordwise ``(m + 1) n + i (n + 1) + j``), images included; launch over
-    the points.  Each thread walks the grid chordwise in strips of ``block`` columns, so the
-    distance to every vertex is normalised once per strip (instead of once per segment end,
-    four times per vertex) and each segment costs a cross product and one reciprocal.
-    """
+def _grid_walk(block: int):
+    """``walk(x, rings, seg_gamma, j0, r0, r1, core2)``: velocity at x of the segments of the
+    strip of ``block`` vertex columns from ``j0``, vertex rows ``r0`` to ``r1 - 1``: their
+    spanwise segments and the chordwise segments that end on them.  The distance to every
+    vertex is normalised once; each segment costs a cross product and one reciprocal."""
     nv = block + 1
     vec_v = wp.types.vector(length=nv, dtype=wp.float64)
 
     @wp.func
     def walk(x: wp.vec3d, rings: wp.array2d(dtype=wp.vec3d),
-             seg_gamma: wp.array(dtype=wp.float64), j0: int, core2: wp.float64) -> wp.vec3d:
+             seg_gamma: wp.array(dtype=wp.float64), j0: int, r0: int, r1: int,
+             core2: wp.float64) -> wp.vec3d:
         m = rings.shape[0] - 1
         n = rings.shape[1] - 1
         chord0 = (m + 1) * n
@@ -534,7 +530,7 @@ def grid_velocity_kernel(block: int):
         ry = vec_v()
         rz = vec_v()
         inv = vec_v()
-        for i in range(m + 1):
+        for i in range(wp.max(r0 - 1, 0), r1):
             sx = vec_v()
             sy = vec_v()
             sz = vec_v()
@@ -545,25 +541,43 @@ def grid_velocity_kernel(block: int):
                 sy[jj] = r[1]
                 sz[jj] = r[2]
                 sinv[jj] = _inv_length(r, core2)
-            for jj in range(block):
-                j = j0 + jj
-                if j < n:           # spanwise segment (i, j) -> (i, j + 1)
-                    g = seg_gamma[i * n + j]
-                    if g != ZERO:
-                        v = v + g * _velocity_inv(
-                            wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj],
-                            wp.vec3d(sx[jj + 1], sy[jj + 1], sz[jj + 1]), sinv[jj + 1], core2)
-                if i > 0 and j <= n:    # chordwise segment (i - 1, j) -> (i, j)
-                    g = seg_gamma[chord0 + (i - 1) * (n + 1) + j]
-                    if g != ZERO:
-                        v = v + g * _velocity_inv(
-                            wp.vec3d(rx[jj], ry[jj], rz[jj]), inv[jj],
-                            wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj], core2)
+            if i >= r0:
+                for jj in range(block):
+                    j = j0 + jj
+                    if j < n:           # spanwise segment (i, j) -> (i, j + 1)
+                        g = seg_gamma[i * n + j]
+                        if g != ZERO:
+                            v = v + g * _velocity_inv(
+                                wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj],
+                                wp.vec3d(sx[jj + 1], sy[jj + 1], sz[jj + 1]), sinv[jj + 1],
+                                core2)
+                    if i > 0 and j <= n:    # chordwise segment (i - 1, j) -> (i, j)
+                        g = seg_gamma[chord0 + (i - 1) * (n + 1) + j]
+                        if g != ZERO:
+                            v = v + g * _velocity_inv(
+                                wp.vec3d(rx[jj], ry[jj], rz[jj]), inv[jj],
+                                wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj], core2)
             rx = sx
             ry = sy
             rz = sz
             inv = sinv
         return v
+
+    return walk
+
+
+@functools.lru_cache(maxsize=None)
+def grid_velocity_kernel(block: int):
+    """Velocity induced at points by one grid of segments with net circulation.
+
+    ``kernel(points, rings, seg_gamma, symmetry, core2, out)`` adds to ``out[p]`` the
+    velocity of the grid's segments (``seg_gamma`` in kernels.grid_segments order: spanwise
+    ``i n + j``, then chordwise ``(m + 1) n + i (n + 1) + j``), images included; launch over
+    the points.  Each thread walks the grid chordwise in strips of ``block`` columns, so the
+    distance to every vertex is normalised once per strip (instead of once per segment end,
+    four times per vertex) and each segment costs a cross product and one reciprocal.
+    """
+    walk = _grid_walk(block)
 
     @wp.kernel(module="unique")
     def grid_velocity(points: wp.array(dtype=wp.vec3d), rings: wp.array2d(dtype=wp.vec3d),
@@ -574,10 +588,11 @@ def grid_velocity_kernel(block: int):
         n = rings.shape[1] - 1
         v = wp.vec3d(ZERO, ZERO, ZERO)
         vm = wp.vec3d(ZERO, ZERO, ZERO)
+        m = rings.shape[0] - 1
         for j0 in range(0, n + 1, block):
-            v = v + walk(x, rings, seg_gamma, j0, core2)
+            v = v + walk(x, rings, seg_gamma, j0, 0, m + 1, core2)
             if symmetry != 0:
-                vm = vm + walk(mirror(x), rings, seg_gamma, j0, core2)
+                vm = vm + walk(mirror(x), rings, seg_gamma, j0, 0, m + 1, core2)
         out[p] = out[p] + v + mirror(vm)
 
     return grid_velocity
@@ -616,8 +631,7 @@ def grid_velocity_chunks_kernel(block: int):
     of a warp then read the same vertices at the same time.  One grid-walk thread per point
     (the CPU's kernel) leaves a GPU mostly idle for the few hundred collocation points of a wing.
     """
-    nv = block + 1
-    vec_v = wp.types.vector(length=nv, dtype=wp.float64)
+    walk = _grid_walk(block)
 
     @wp.kernel(module="unique")
     def grid_velocity_chunks(points: wp.array(dtype=wp.vec3d), rings: wp.array2d(dtype=wp.vec3d),
@@ -630,51 +644,10 @@ def grid_velocity_chunks_kernel(block: int):
         j0 = (c % n_strips) * block
         r0 = (c / n_strips) * rows
         r1 = wp.min(r0 + rows, m + 1)
-        chord0 = (m + 1) * n
-        total = wp.vec3d(ZERO, ZERO, ZERO)
-        for image in range(1 + symmetry):
-            x = points[p]
-            if image == 1:
-                x = mirror(x)
-            v = wp.vec3d(ZERO, ZERO, ZERO)
-            rx = vec_v()
-            ry = vec_v()
-            rz = vec_v()
-            inv = vec_v()
-            for i in range(wp.max(r0 - 1, 0), r1):
-                sx = vec_v()
-                sy = vec_v()
-                sz = vec_v()
-                sinv = vec_v()
-                for jj in range(nv):
-                    r = x - rings[i, wp.min(j0 + jj, n)]
-                    sx[jj] = r[0]
-                    sy[jj] = r[1]
-                    sz[jj] = r[2]
-                    sinv[jj] = _inv_length(r, core2)
-                if i >= r0:
-                    for jj in range(block):
-                        j = j0 + jj
-                        if j < n:           # spanwise segment (i, j) -> (i, j + 1)
-                            g = seg_gamma[i * n + j]
-                            if g != ZERO:
-                                v = v + g * _velocity_inv(
-                                    wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj],
-                                    wp.vec3d(sx[jj + 1], sy[jj + 1], sz[jj + 1]), sinv[jj + 1],
-                                    core2)
-                        if i > 0 and j <= n:    # chordwise segment (i - 1, j) -> (i, j)
-                            g = seg_gamma[chord0 + (i - 1) * (n + 1) + j]
-                            if g != ZERO:
-                                v = v + g * _velocity_inv(
-                                    wp.vec3d(rx[jj], ry[jj], rz[jj]), inv[jj],
-                                    wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj], core2)
-                rx = sx
-                ry = sy
-                rz = sz
-                inv = sinv
-            if image == 1:
-                v = mirror(v)
-            total = total + v
+        x = points[p]
+        total = walk(x, rings, seg_gamma, j0, r0, r1, core2)
+        if symmetry != 0:
+            total = total + mirror(walk(mirror(x), rings, seg_gamma, j0, r0, r1, core2))
         partial[c, p] = total
 
     return grid_velocity_chunks
