@@ -398,7 +398,7 @@ def test_bad_inputs_are_rejected_with_their_shapes():
     with pytest.raises(ValueError, match=rf"output_map: expected shape \(q, {n3}\), got \(2, 7\)"):
         lin.project({"dzeta": np.zeros((n3, 1))}, np.zeros((2, 7)))
     sys = lin.project({"dzeta": np.zeros((n3, 1))}, np.zeros((2, n3)))
-    with pytest.raises(ValueError, match=rf"u_sequence: expected shape \(n_t, 1\), got \(4, 2\)"):
+    with pytest.raises(ValueError, match=r"u_sequence: expected shape \(n_t, 1\), got \(4, 2\)"):
         sys.simulate(np.zeros((4, 2)))
     with pytest.raises(ValueError, match="z must be non-zero"):
         sys.solve_shifted(0.0, np.zeros(sys.n_states))
