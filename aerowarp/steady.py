@@ -13,7 +13,7 @@ from .influence import Wake, normalwash_matrix, segment_sets
 from .lattice import Lattice
 
 __all__ = ["SteadySolution", "SteadyCache", "solve_steady", "solve_with_wake", "free_stream",
-           "steady_wake", "kutta_matrix"]
+           "steady_wake", "kutta_columns", "kutta_matrix"]
 
 #: The steady wake's far end lies this many lattice sizes downstream; its closing segment
 #: then changes the velocity on the wing by about (size / distance)^2 = 1e-12 relative.
@@ -56,27 +56,38 @@ def steady_wake(lattice: Lattice, direction, n_rows: int = 1, row_length: float 
     return tuple(te[None, :, :] + steps[:, None, None] * d for te in lattice.trailing_edges())
 
 
-def kutta_matrix(lattice: Lattice, wake_shapes) -> np.ndarray:
-    """0/1 matrix taking bound circulation to wake circulation in a steady flow.
+def kutta_columns(lattice: Lattice, wake_shapes) -> np.ndarray:
+    """Bound panel whose circulation each wake ring carries in a steady flow.
 
     Every wake ring of column j carries the circulation of the trailing-edge ring of
     column j of the same surface.
 
     Returns
     -------
-    ndarray, shape (sum K N, n_panels)
+    ndarray of int, shape (sum K N,)
+        Flat bound-panel index per wake ring (wake rings surface by surface, row-major).
     """
-    rows = []
+    out = []
     offsets = lattice.panel_offsets
     for k, ((m, n), (kw, nw)) in enumerate(zip(lattice.shapes, wake_shapes)):
         if nw != n:
             raise ValueError(f"wake {k}: expected {n} spanwise rings, got {nw}")
-        block = np.zeros((kw * n, lattice.n_panels))
-        cols = offsets[k] + (m - 1) * n + np.arange(n)
-        for row in range(kw):
-            block[row * n + np.arange(n), cols] = 1.0
-        rows.append(block)
-    return np.vstack(rows)
+        out.append(np.tile(offsets[k] + (m - 1) * n + np.arange(n), kw))
+    return np.concatenate(out)
+
+
+def kutta_matrix(lattice: Lattice, wake_shapes) -> np.ndarray:
+    """0/1 matrix taking bound circulation to wake circulation in a steady flow
+    (:func:`kutta_columns` as a matrix).
+
+    Returns
+    -------
+    ndarray, shape (sum K N, n_panels)
+    """
+    cols = kutta_columns(lattice, wake_shapes)
+    out = np.zeros((cols.size, lattice.n_panels))
+    out[np.arange(cols.size), cols] = 1.0
+    return out
 
 
 class SteadyCache:
@@ -145,14 +156,14 @@ def solve_with_wake(lat: Lattice, v_inf: np.ndarray, wake_grids, device: str,
     a_wake = normalwash_matrix(lat.collocation, lat.normals, wake_grids, lat.symmetry,
                                lat.core_radius, device)
     shapes = [(w.shape[0] - 1, w.shape[1] - 1) for w in wake_grids]
-    kutta = kutta_matrix(lat, shapes)
-    matrix = a_bound.copy()     # + a_wake @ kutta: each wake column onto its trailing-edge ring's
-    np.add.at(matrix, (slice(None), kutta.argmax(axis=1)), a_wake)
+    kutta = kutta_columns(lat, shapes)
+    matrix = a_bound.copy()     # + A_w K: each wake column onto its trailing-edge ring's
+    np.add.at(matrix, (slice(None), kutta), a_wake)
     rhs = -lat.normals @ v_inf
     gamma = scipy.linalg.solve(matrix, rhs) if cache is None else cache.solve(matrix, rhs)
     if not np.all(np.isfinite(gamma)):
         raise np.linalg.LinAlgError("steady VLM: singular influence matrix")
-    wake_gamma = kutta @ gamma
+    wake_gamma = gamma[kutta]
     offsets = np.cumsum([0] + [kw * nw for kw, nw in shapes])
     return gamma, Wake(tuple(wake_grids), tuple(
         wake_gamma[offsets[k]:offsets[k + 1]].reshape(shape) for k, shape in enumerate(shapes)))

@@ -196,12 +196,8 @@ class Assembler:
 
     def dynamic(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, loads: Loads | None) -> Assembled:
         """Residual with inertia, and K = dr/dq, C = dr/dqd, M = dr/dqdd at (q, qd, qdd)."""
-        self._check(q=q, qd=qd, qdd=qdd)
         res = (loads or Loads()).resolved(self.beam)
-        ed = self.element_dofs.T
-        el = self._el_dynamic(q[ed], qd[ed], qdd[ed], self._element_data(q, res))
-        nq = lambda x: x.reshape(-1, 6).T  # noqa: E731
-        nd = self._nd_dynamic(nq(q), nq(qd), nq(qdd), self._node_data(res))
+        el, nd = self._evaluate_dynamic(q, qd, qdd, res)
         n_el, n_n = self.beam.n_elements, self.beam.n_nodes
         mats = [self.pattern.matrix([_blocks(el[i], n_el, self.nd), _blocks(nd[i], n_n, 6)]) for i in (1, 2, 3)]
         return Assembled(
@@ -209,6 +205,14 @@ class Assembler:
             strain_energy=float(np.sum(np.asarray(el[4]))),
             kinetic_energy=float(np.sum(np.asarray(el[5])) + np.sum(np.asarray(nd[5]))),
         )
+
+    def _evaluate_dynamic(self, q, qd, qdd, res: dict):
+        """The mapped element and node functions with inertia at (q, qd, qdd)."""
+        self._check(q=q, qd=qd, qdd=qdd)
+        ed = self.element_dofs.T
+        el = self._el_dynamic(q[ed], qd[ed], qdd[ed], self._element_data(q, res))
+        nq = lambda x: x.reshape(-1, 6).T  # noqa: E731
+        return el, self._nd_dynamic(nq(q), nq(qd), nq(qdd), self._node_data(res))
 
     def clamped_rows(self, q: np.ndarray, loads: Loads | None) -> np.ndarray:
         """d(residual at the clamped node)/d(free dofs) at ``q``: (6, n_free).
@@ -227,11 +231,8 @@ class Assembler:
         The inertia part of the linearised reaction: the consistent mass coupling of the
         elements at the clamp (the lumped masses at the clamped node act on it alone).
         """
-        self._check(q=q)
         zero = np.zeros(self.beam.n_dof)
-        res = Loads().resolved(self.beam)
-        ed = self.element_dofs.T
-        el = self._el_dynamic(q[ed], zero[ed], zero[ed], self._element_data(q, res))
+        el, _ = self._evaluate_dynamic(q, zero, zero, Loads().resolved(self.beam))
         return self._root_rows(_blocks(el[3], self.beam.n_elements, self.nd))
 
     def _root_rows(self, blocks) -> np.ndarray:
@@ -258,13 +259,8 @@ class Assembler:
             nd = self._nd_static(q.reshape(-1, 6).T, self._node_data(res))
         else:
             zero = np.zeros(self.beam.n_dof)
-            qd = zero if qd is None else qd
-            qdd = zero if qdd is None else qdd
-            self._check(q=q, qd=qd, qdd=qdd)
-            ed = self.element_dofs.T
-            el = self._el_dynamic(q[ed], qd[ed], qdd[ed], self._element_data(q, res))
-            nq = lambda x: x.reshape(-1, 6).T  # noqa: E731
-            nd = self._nd_dynamic(nq(q), nq(qd), nq(qdd), self._node_data(res))
+            el, nd = self._evaluate_dynamic(q, zero if qd is None else qd,
+                                            zero if qdd is None else qdd, res)
         r = self._full_vector(el[0], nd[0], res)
         root = 6 * self.beam.clamped_node
         return r[root:root + 3].copy(), r[root + 3:root + 6].copy()
