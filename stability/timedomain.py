@@ -81,6 +81,12 @@ class CouplingSettings:
         starts a transient.
     trim_tol : float
         Convergence of the trim: relative update of the beam dofs (as ``static_equilibrium``).
+    far_wake : float or None
+        Agglomerate the far wake in the velocity it induces on the wing (``aerowarp.UnsteadyFlow``'s
+        ``far_wake``: blocks no larger than this times their distance from the trailing edge).
+        None (the default): every wake ring exact.  0.25 changes the Pazy wing's gust lift by
+        about 5e-5 of its peak and its mean lift by 7e-5, and makes a step with a 20-chord
+        prescribed wake several times faster on a CPU.
     """
 
     dt: float | None = None
@@ -95,6 +101,7 @@ class CouplingSettings:
     structural_rtol: float = 1e-9
     trim: bool = True
     trim_tol: float = 1e-10
+    far_wake: float | None = None
 
     def __post_init__(self):
         if self.dt is not None and not (np.isfinite(self.dt) and self.dt > 0):
@@ -111,6 +118,8 @@ class CouplingSettings:
             raise ValueError(f"atol must be non-negative, got {self.atol}")
         if int(self.max_subiterations) != self.max_subiterations or self.max_subiterations < 1:
             raise ValueError(f"max_subiterations must be a positive integer, got {self.max_subiterations}")
+        if self.far_wake is not None and not (np.isfinite(self.far_wake) and 0.0 < self.far_wake <= 1.0):
+            raise ValueError(f"far_wake must be in (0, 1] or None, got {self.far_wake}")
 
 
 # ---------------------------------------------------------------------------- checkpoint
@@ -222,7 +231,8 @@ class AeroelasticStepper:
         wake_chords = settings.wake_length_chords or wing.wake_length_chords
         n_wake = max(1, int(round(wake_chords * chord / (self.velocity * self.dt))))
         self.flow = aerowarp.UnsteadyFlow(free_stream=(self.velocity, 0.0, 0.0), density=self.density,
-                                          dt=self.dt, n_wake=n_wake, gust=gust, free_wake=settings.free_wake)
+                                          dt=self.dt, n_wake=n_wake, gust=gust, free_wake=settings.free_wake,
+                                          far_wake=settings.far_wake)
         self.integrator = st.GeneralizedAlpha(self.beam, self.dt, rho_inf=settings.rho_inf,
                                               rtol=settings.structural_rtol)
         self._extra = st.Loads(gravity=GRAVITY) if settings.gravity else st.Loads()
