@@ -661,3 +661,41 @@ def add_chunk_sums(partial: wp.array2d(dtype=wp.vec3d), out: wp.array(dtype=wp.v
     for c in range(partial.shape[0]):
         v = v + partial[c, t]
     out[t] = out[t] + v
+
+
+# ---------------------------------------------------------------------------- far wake
+# Agglomeration of the wake far from the wing (aerowarp._far_wake): blocks of wake rings
+# replaced by one ring on the block's corner vertices.
+
+
+@wp.kernel
+def coarsen_wake(wake: wp.array2d(dtype=wp.vec3d), gamma: wp.array2d(dtype=wp.float64),
+                 rows: wp.array(dtype=int), cols: wp.array(dtype=int),
+                 coarse: wp.array2d(dtype=wp.vec3d), coarse_gamma: wp.array2d(dtype=wp.float64)):
+    """One level of the far wake: ``coarse[a, b] = wake[rows[a], cols[b]]``, and the coarse ring
+    (a, b) carries the area-weighted mean circulation of the wake rings ``rows[a] <= i <
+    rows[a + 1]``, ``cols[b] <= j < cols[b + 1]`` (their plain mean where they have no area: a
+    wake not yet convected).  Launch over (len(rows), len(cols)).
+    """
+    a, b = wp.tid()
+    i0 = rows[a]
+    j0 = cols[b]
+    coarse[a, b] = wake[i0, j0]
+    if a + 1 < rows.shape[0] and b + 1 < cols.shape[0]:
+        weighted = ZERO
+        area = ZERO
+        plain = ZERO
+        count = ZERO
+        for i in range(i0, rows[a + 1]):
+            for j in range(j0, cols[b + 1]):
+                s = HALF * wp.length(wp.cross(wake[i + 1, j + 1] - wake[i, j],
+                                              wake[i, j + 1] - wake[i + 1, j]))
+                g = gamma[i, j]
+                weighted = weighted + s * g
+                area = area + s
+                plain = plain + g
+                count = count + wp.float64(1.0)
+        if area > ZERO:
+            coarse_gamma[a, b] = weighted / area
+        else:
+            coarse_gamma[a, b] = plain / count

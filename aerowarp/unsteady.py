@@ -29,10 +29,11 @@ import scipy.linalg
 import warp as wp
 
 from . import _device, _forces, kernels
+from ._far_wake import FarWake
 from .gusts import Gust
 from .influence import Wake
 from .lattice import Lattice, collocation_points, ring_vertices
-from .steady import SteadyCache, solve_with_wake, steady_wake
+from .steady import SteadyCache, kutta_columns, solve_with_wake, steady_wake
 
 __all__ = ["UnsteadyFlow", "UnsteadyState", "UnsteadySnapshot", "UnsteadyForces", "step"]
 
@@ -58,6 +59,15 @@ class UnsteadyFlow:
         of the free stream alone.
     gamma_rate_order : {1, 2}
         Order of the backward difference for dGamma/dt.
+    far_wake : float, optional
+        Agglomerate the wake far from the wing in the velocity it induces at the wing's own
+        points (collocation points and bound segments): blocks of wake rings whose diagonal is
+        at most ``far_wake`` times their distance from the trailing edge act as one ring with
+        their area-weighted mean circulation (``aerowarp._far_wake``; the error of a block is
+        about ``far_wake**2`` of its contribution).  The wake's own convection stays exact.
+        None (the default): every wake ring is summed.  0.25 makes a step with a 20-chord wake
+        several times faster and changes the Pazy wing's gust response by about 1e-4 of its
+        peak (docs/timedomain.md).
     """
 
     free_stream: tuple
@@ -67,6 +77,7 @@ class UnsteadyFlow:
     gust: Gust | None = None
     free_wake: bool = False
     gamma_rate_order: int = 2
+    far_wake: float | None = None
 
     def __post_init__(self):
         v = np.asarray(self.free_stream, dtype=np.float64)
@@ -84,6 +95,8 @@ class UnsteadyFlow:
             raise TypeError(f"gust must be a Gust, got {type(self.gust).__name__}")
         if self.gamma_rate_order not in (1, 2):
             raise ValueError(f"gamma_rate_order must be 1 or 2, got {self.gamma_rate_order}")
+        if self.far_wake is not None and not (np.isfinite(self.far_wake) and 0.0 < self.far_wake <= 1.0):
+            raise ValueError(f"far_wake must be in (0, 1] or None, got {self.far_wake}")
 
     @property
     def speed(self) -> float:
@@ -224,8 +237,9 @@ class UnsteadyState:
             wake_gamma = tuple(np.zeros((k_rows, n)) for _, n in lattice.shapes)
         elif initial == "steady":
             wake_grids = steady_wake(lattice, flow.free_stream, k_rows, flow.speed * flow.dt)
+            steady_cache = SteadyCache()
             gamma, wake = solve_with_wake(lattice, np.asarray(flow.free_stream), wake_grids,
-                                          self.device)
+                                          self.device, steady_cache)
             wake_gamma = wake.gamma
         else:
             raise ValueError(f"initial must be 'rest' or 'steady', got {initial!r}")
@@ -241,6 +255,13 @@ class UnsteadyState:
         self._zeros = [wp.zeros(n, dtype=wp.float64, device=dev) for _, n in lattice.shapes]
         self._bound = _forces.SegmentSet.allocate(lattice.shapes, dev)
         self._wake_set = _forces.SegmentSet.allocate([(k_rows, n) for _, n in lattice.shapes], dev)
+        # the wake as the wing's points see it: the exact set, or its far-field agglomeration
+        self._far = None
+        if flow.far_wake is not None:
+            widths = [float(np.mean(np.linalg.norm(np.diff(te, axis=0), axis=1)))
+                      for te in lattice.trailing_edges()]
+            self._far = FarWake([(k_rows, n) for _, n in lattice.shapes], flow.speed * flow.dt,
+                                widths, flow.far_wake, dev)
         self._rings = [_device.vec3(r, dev) for r in lattice.rings]
         self._on_plane = [_device.root_on_plane(g, lattice.symmetry) for g in lattice.surfaces]
         self._partials = {}
@@ -250,8 +271,43 @@ class UnsteadyState:
         # convected state) start GMRES from the factors of the step's first solve
         self._pass_cache = SteadyCache()
         self._convected = False
+        if initial == "steady" and self._far is not None:
+            gamma = self._steady_far_view(gamma, steady_cache.lu)
+            self._gamma_history = [gamma.copy(), gamma.copy()]
         self._upload_gamma(gamma)
         self._fill_segments(shed_in_wake=True)
+
+    def _steady_far_view(self, gamma: np.ndarray, lu, max_iter: int = 10) -> np.ndarray:
+        """The steady circulation with the wake as the wing sees it (``flow.far_wake``), from the
+        exact one: ``M gamma = rhs - n . (v_far - v_exact)(gamma)`` by fixed point on the exact
+        system's factors ``lu`` (the difference is a small fraction of the wake's normal wash,
+        so each iteration gains about three digits)."""
+        lat = self.lattice
+        dev = self.device
+        shapes = [(int(g.shape[0]), int(g.shape[1])) for g in self._wake_gamma]
+        kutta = kutta_columns(lat, shapes)
+        offsets = np.cumsum([0] + [m * n for m, n in shapes])
+        points = _device.vec3(lat.collocation, dev)
+        rhs = -lat.normals @ np.asarray(self.flow.free_stream)
+        for _ in range(max_iter):
+            wake_gamma = gamma[kutta]
+            for k, shape in enumerate(shapes):
+                self._wake_gamma[k].assign(wake_gamma[offsets[k]:offsets[k + 1]].reshape(shape))
+            self._fill_segments(shed_in_wake=False)
+            far = wp.zeros(lat.n_panels, dtype=wp.vec3d, device=dev)
+            exact = wp.zeros(lat.n_panels, dtype=wp.vec3d, device=dev)
+            self._add_induced(far, points, [self._far.segments])
+            self._add_induced(exact, points, [self._wake_set])
+            correction = np.einsum("ij,ij->i", lat.normals, far.numpy() - exact.numpy())
+            new = scipy.linalg.lu_solve(lu, rhs - correction)
+            change = float(np.abs(new - gamma).max())
+            gamma = new
+            if change <= 1e-14 * float(np.abs(gamma).max()):
+                break
+        wake_gamma = gamma[kutta]
+        for k, shape in enumerate(shapes):
+            self._wake_gamma[k].assign(wake_gamma[offsets[k]:offsets[k + 1]].reshape(shape))
+        return gamma
 
     # ------------------------------------------------------------------ accessors
     @property
@@ -401,7 +457,7 @@ class UnsteadyState:
                 _device.normalwash_into(aic, points, normals, self._rings[k], lat.symmetry,
                                         lat.core_radius, int(col0), dev)
         wake_wash = wp.zeros(colloc.shape[0], dtype=wp.vec3d, device=dev)
-        self._add_induced(wake_wash, points, [self._wake_set])
+        self._add_induced(wake_wash, points, [self._wing_wake()])
 
         if callable(vertex_velocities):
             vertex_velocities = vertex_velocities()
@@ -429,7 +485,7 @@ class UnsteadyState:
         mid = np.concatenate([_forces.segment_midpoints(r) for r in lat.rings])
         body_mid = np.concatenate([_forces.segment_midpoints(ring_vertices(v)) for v in body])
         vel_mid = _device.vec3(flow.external_velocity(mid, t_new) - body_mid, dev)
-        self._add_induced(vel_mid, _device.vec3(mid, dev), [self._bound, self._wake_set])
+        self._add_induced(vel_mid, _device.vec3(mid, dev), [self._bound, self._wing_wake()])
         offsets = lat.panel_offsets
         rate_dev = [_device.scalars(rate[offsets[k]:offsets[k + 1]].reshape(m, n), dev)
                     for k, (m, n) in enumerate(lat.shapes)]
@@ -462,14 +518,18 @@ class UnsteadyState:
         circulation is unknown).
         """
         shed = [g[0] for g in self._wake_gamma]
+        upstream = shed if shed_in_wake else self._zeros
         if shed_in_wake:
             _forces.fill_segments(self._bound, self._rings, self._gamma, self._zeros, shed,
                                   self._on_plane, self.device)
-            _forces.fill_segments(self._wake_set, self._wake, self._wake_gamma, shed, self._zeros,
-                                  self._on_plane, self.device)
-        else:
-            _forces.fill_segments(self._wake_set, self._wake, self._wake_gamma, self._zeros,
-                                  self._zeros, self._on_plane, self.device)
+        _forces.fill_segments(self._wake_set, self._wake, self._wake_gamma, upstream, self._zeros,
+                              self._on_plane, self.device)
+        if self._far is not None:
+            self._far.fill(self._wake, self._wake_gamma, upstream, self._zeros, self._on_plane)
+
+    def _wing_wake(self) -> _forces.SegmentSet:
+        """The wake's segments as the wing's points see them (``flow.far_wake``)."""
+        return self._wake_set if self._far is None else self._far.segments
 
     def _solve_circulation(self, key: tuple, aic: np.ndarray | None, rhs: np.ndarray) -> np.ndarray:
         """Bound circulation from the normal-wash balance ``aic gamma = rhs``.

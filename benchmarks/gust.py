@@ -7,10 +7,13 @@ step): coupled steps per second, coupling passes per step, and the share of the 
 aerodynamics (``aerowarp.step``), the structure (the generalised-alpha step) and the coupling
 (mapping, Jacobians, loads, rewinding the UVLM state). The equilibrium and a few warm-up steps
 (Warp and CasADi compile on first use) are not timed; the gust's front is 4 chords past the
-leading edge at t = 0, so the steps timed are inside the gust. ``--split`` adds where the time of
+leading edge at t = 0, so the steps timed are inside the gust. Each wake runs exact and with the
+far wake agglomerated (``CouplingSettings.far_wake``, ``--far-wake 0.25``; 0 leaves those rows
+out). ``--split`` adds where the time of
 a step goes: each named stage timed with the device synchronised at its end (so a kernel's time
 lands in the stage that launched it; the synchronisation itself costs a little throughput).
-Run: ``python benchmarks/gust.py [--device cuda:0] [--n-span 30] [--steps 60] [--free-steps 20] [--split]``.
+Run: ``python benchmarks/gust.py [--device cuda:0] [--n-span 30] [--steps 60] [--free-steps 20]
+[--far-wake 0.25] [--split]``.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ SPEED, ALPHA_DEG, CHORD = 30.0, 5.0, 0.1
 def _stages():
     """(owner, attribute, label) of the stages ``--split`` times."""
     import structures
-    from aerowarp import _device, _forces, unsteady
+    from aerowarp import _device, _far_wake, _forces, unsteady
     from stability import mapping
 
     U = unsteady.UnsteadyState
@@ -52,6 +55,7 @@ def _stages():
             (scipy.linalg, "lu_solve", "aero: host LU solve"),
             (U, "_add_induced", "aero: induction at the collocation points and segment midpoints"),
             (_forces, "bound_forces", "aero: force kernels + download"),
+            (_far_wake.FarWake, "fill", "aero: far-wake agglomeration"),
             (U, "_fill_segments", "aero: segment fill"),
             (U, "_upload_rings", "aero: ring upload"),
             (U, "snapshot", "coupling: rewind point (device copy)"),
@@ -93,11 +97,11 @@ def _timed_stages(totals: dict, counts: dict):
 
 
 def run_case(wing, eq, device: str, free_wake: bool, n_steps: int, warmup: int = 3,
-             split: bool = False) -> dict:
+             split: bool = False, far_wake: float | None = None) -> dict:
     # the front 4 chords past the leading edge at t = 0: the timed steps are inside the gust
     gust = aerowarp.OneMinusCosineGust(length=10 * CHORD, amplitude=0.01 * SPEED,
                                        x0=(4.0 - 0.441) * CHORD)
-    settings = CouplingSettings(free_wake=free_wake, wake_length_chords=20.0)
+    settings = CouplingSettings(free_wake=free_wake, wake_length_chords=20.0, far_wake=far_wake)
     stepper = AeroelasticStepper(wing, SPEED, 1.225, ALPHA_DEG, gust, settings, device=device,
                                  equilibrium=eq)
     for _ in range(warmup):
@@ -122,23 +126,23 @@ def run_case(wing, eq, device: str, free_wake: bool, n_steps: int, warmup: int =
 
 
 def main(device: str = "cpu", steps: int = 60, free_steps: int = 20, n_span: int = 30,
-         split: bool = False) -> None:
+         split: bool = False, far_wake: float = 0.25) -> None:
     name = wp.get_device(device).name if device.startswith("cuda") else "cpu"
     print(f"coupled gust benchmark: {platform.processor() or platform.machine()}, {os.cpu_count()} "
           f"cores, {time.strftime('%Y-%m-%d')}, device {device} ({name}), M = 16, N = {n_span}")
     wing = stability.cases.pazy(n_chord=16, n_span=n_span, wake_length_chords=20.0)
     eq = stability.static_equilibrium(wing, SPEED, 1.225, ALPHA_DEG, device=device)
-    print(f"{'wake':>10} {'steps':>6} {'steps/s':>8} {'passes':>7} {'ms/pass':>8} {'aero':>6} "
-          f"{'struct':>7} {'coupl':>6}")
+    print(f"{'wake':>10} {'far wake':>8} {'steps':>6} {'steps/s':>8} {'passes':>7} {'ms/pass':>8} "
+          f"{'aero':>6} {'struct':>7} {'coupl':>6}")
+    fars = (None,) if not far_wake else (None, far_wake)
     for free, n in ((False, steps), (True, free_steps)):
-        if n <= 0:
-            continue
-        r = run_case(wing, eq, device, free, n, split=split)
-        print(f"{'free' if free else 'prescribed':>10} {n:6d} {r['steps_per_s']:8.2f} {r['passes']:7.2f} "
-              f"{r['ms_per_pass']:8.1f} {r['aero']:6.0%} {r['structure']:7.0%} {r['coupling']:6.0%}",
-              flush=True)
-        for label, (ms, calls) in sorted(r["stages"].items(), key=lambda kv: -kv[1][0]):
-            print(f"{'':>10} {ms:8.2f} ms/step {calls:5.1f} calls/step  {label}")
+        for far in fars if n > 0 else ():
+            r = run_case(wing, eq, device, free, n, split=split, far_wake=far)
+            print(f"{'free' if free else 'prescribed':>10} {far or 'exact':>8} {n:6d} "
+                  f"{r['steps_per_s']:8.2f} {r['passes']:7.2f} {r['ms_per_pass']:8.1f} {r['aero']:6.0%} "
+                  f"{r['structure']:7.0%} {r['coupling']:6.0%}", flush=True)
+            for label, (ms, calls) in sorted(r["stages"].items(), key=lambda kv: -kv[1][0]):
+                print(f"{'':>10} {ms:8.2f} ms/step {calls:5.1f} calls/step  {label}")
 
 
 if __name__ == "__main__":
@@ -148,5 +152,7 @@ if __name__ == "__main__":
     parser.add_argument("--free-steps", type=int, default=20)
     parser.add_argument("--n-span", type=int, default=30, help="spanwise panels")
     parser.add_argument("--split", action="store_true", help="time split of a step by stage")
+    parser.add_argument("--far-wake", type=float, default=0.25,
+                        help="far-wake ratio of the agglomerated rows (0: exact rows only)")
     a = parser.parse_args()
-    main(a.device, a.steps, a.free_steps, a.n_span, a.split)
+    main(a.device, a.steps, a.free_steps, a.n_span, a.split, a.far_wake)
