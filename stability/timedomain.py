@@ -602,6 +602,7 @@ def gust_response(
     trim: bool = True,
     equilibrium: StaticEquilibrium | None = None,
     progress: bool = False,
+    far_wake: float | None = None,
 ) -> TimeHistory:
     """Nonlinear gust response of a wing from its static aeroelastic equilibrium.
 
@@ -615,8 +616,8 @@ def gust_response(
     duration : simulated time, s (rounded up to whole steps).
     dt : time step, s (default one chordwise panel per step at ``velocity``).
     device : Warp device of the lattice and the wake for the whole run.
-    coupling, free_wake, wake_length_chords, rho_inf, tol, gravity, max_subiterations, trim :
-        see :class:`CouplingSettings`.
+    coupling, free_wake, wake_length_chords, rho_inf, tol, gravity, max_subiterations, trim,
+    far_wake : see :class:`CouplingSettings`.
     output_every : store the histories every this many steps (t = 0 always).
     wake_snapshots : store the wake at the output steps.
     equilibrium : the StaticEquilibrium to start from (computed if None).
@@ -634,7 +635,8 @@ def gust_response(
         raise ValueError(f"output_every must be a positive integer, got {output_every}")
     settings = CouplingSettings(dt=dt, coupling=coupling, free_wake=free_wake,
                                 wake_length_chords=wake_length_chords, rho_inf=rho_inf, tol=tol,
-                                max_subiterations=max_subiterations, gravity=gravity, trim=trim)
+                                max_subiterations=max_subiterations, gravity=gravity, trim=trim,
+                                far_wake=far_wake)
     stepper = AeroelasticStepper(wing, velocity, density, alpha_deg, gust, settings, device, equilibrium)
     n_steps = int(np.ceil(duration / stepper.dt - 1e-9))
     rec = _Recorder(wake_snapshots)
@@ -755,6 +757,9 @@ def add_gust_arguments(parser) -> None:
     parser.add_argument("--coupling", choices=["strong", "loose"], default="strong")
     parser.add_argument("--free-wake", action="store_true", help="free wake (wake-on-wake induction)")
     parser.add_argument("--wake-chords", type=float, default=10.0, help="wake length, chords")
+    parser.add_argument("--far-wake", type=float, default=None, metavar="RATIO",
+                        help="agglomerate the far wake seen by the wing: blocks up to RATIO times "
+                             "their distance from the trailing edge (e.g. 0.25; default exact)")
     parser.add_argument("--rho-inf", type=float, default=0.9, help="generalised-alpha spectral radius")
     parser.add_argument("--gif", action="store_true", help="also write frames and a GIF of the shapes")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -795,7 +800,8 @@ def run_gust_cli(args) -> TimeHistory:
     gust = _gust_from_args(args, chord, wing.elastic_axis, args.duration, dt)
     hist = gust_response(wing, args.velocity, args.density, args.alpha, gust, args.duration, dt=args.dt,
                          device=args.device, coupling=args.coupling, free_wake=args.free_wake,
-                         rho_inf=args.rho_inf, gravity=args.gravity, progress=not args.no_progress)
+                         rho_inf=args.rho_inf, gravity=args.gravity, progress=not args.no_progress,
+                         far_wake=args.far_wake)
     _print_summary(hist, f"{wing.name}: {args.velocity:g} m/s, {args.alpha:g} deg, {args.gust} gust")
     args.out.mkdir(parents=True, exist_ok=True)
     fig = hist.plot()

@@ -136,3 +136,26 @@ def test_free_wake_with_far_view(device):
     if device != "cpu":
         _, gamma_cpu = _heave_run(0.25, n_wake=120, steps=12, free_wake=True)
         np.testing.assert_allclose(gamma, gamma_cpu, rtol=0, atol=1e-10 * np.abs(gamma_cpu).max())
+
+
+def test_coupled_gust_run_with_the_far_wake():
+    """The Pazy wing (M = 8, N = 15, 10-chord wake) in a 1-cos gust, strong coupling: with the
+    far wake at 0.25 the tip's rise stays within 1e-3 of the exact wake's, and the undisturbed
+    run stays at its trimmed equilibrium (the trim and the run see the same far wake)."""
+    import stability
+
+    wing = stability.cases.pazy(n_chord=8, n_span=15, wake_length_chords=10.0)
+    gust = aerowarp.OneMinusCosineGust(length=0.5, amplitude=0.3, x0=-0.1)
+    rise = {}
+    for far in (None, 0.25):
+        hist = stability.gust_response(wing, 30.0, 1.225, 5.0, gust, duration=0.03, far_wake=far)
+        rise[far] = hist.tip_displacement[:, 2] - hist.tip_displacement[0, 2]
+    peak = np.abs(rise[None]).max()
+    # measured: peak rise 0.609 mm; departure 5.9e-5 of it at 0.25 (5.8e-4 at 0.5); the trimmed
+    # static tip (52.32 mm) moves by 2e-5 of itself
+    assert peak > 1e-4
+    assert np.abs(rise[0.25] - rise[None]).max() < 1e-3 * peak
+    still = stability.gust_response(wing, 30.0, 1.225, 5.0, None, duration=0.005,
+                                    far_wake=0.25)
+    dz = still.tip_displacement[:, 2] - still.tip_displacement[0, 2]
+    assert np.abs(dz).max() < 1e-9 * still.tip_displacement[0, 2]
