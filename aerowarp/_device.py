@@ -152,15 +152,53 @@ def zeros_vec3(shape, device: str) -> wp.array:
     return wp.zeros(shape, dtype=wp.vec3d, device=device)
 
 
+_MIRROR = np.array([1.0, -1.0, 1.0])
+
+
+def pack_lanes(arrays, symmetry: bool):
+    """Host (P, 3) arrays (points, normals) as groups of ``kernels.LANES`` lanes for the CPU's lane
+    kernels: per array three (groups, LANES) component arrays, and ``rows`` (groups, per) of the
+    point in each lane (-1: padding, a copy of point 0).  With ``symmetry`` each group holds
+    ``per = LANES / 2`` points and, in the upper lanes, their mirror images about y = 0."""
+    lanes = kernels.LANES
+    per = lanes // 2 if symmetry else lanes
+    n_points = arrays[0].shape[0]
+    groups = -(-n_points // per)
+    rows = np.full(groups * per, -1, dtype=np.int32)
+    rows[:n_points] = np.arange(n_points)
+    rows = rows.reshape(groups, per)
+    take = np.maximum(rows, 0)
+    packed = []
+    for a in arrays:
+        g = np.asarray(a, dtype=np.float64)[take]                    # (groups, per, 3)
+        if symmetry:
+            g = np.concatenate([g, g * _MIRROR], axis=1)
+        packed.append(np.ascontiguousarray(np.moveaxis(g, -1, 0)))   # (3, groups, LANES)
+    return packed, rows
+
+
+def _lanes(component: np.ndarray, device: str) -> wp.array:
+    return wp.array(component, dtype=kernels.lanes, device=device)
+
+
 def normalwash_into(out: wp.array, points: wp.array, normals: wp.array, rings: wp.array,
                     symmetry: bool, core_radius: float, col0: int, device: str,
                     block: int | None = None):
     """Write the normal-wash influence of the unit rings of one grid into ``out[:, col0:...]``.
 
-    ``block``: spanwise columns per thread; by default the fastest measured for the device.
+    On a CPU the lane kernel (kernels.lane_normalwash); on a GPU the column walk with ``block``
+    spanwise columns per thread (by default the fastest measured there).
     """
     n_span = rings.shape[1] - 1
     if points.shape[0] == 0 or rings.shape[0] < 2 or n_span < 1:
+        return
+    if not str(device).startswith("cuda") and block is None:
+        (p, nrm), rows = pack_lanes([points.numpy(), normals.numpy()], symmetry)
+        launch_split(kernels.lane_normalwash_kernel(rows.shape[1]), (rows.shape[0], n_span),
+                     [*(_lanes(c, device) for c in p), *(_lanes(c, device) for c in nrm),
+                      wp.array(rows, dtype=int, device=device), rings,
+                      wp.float64(core_radius ** 2), int(col0)], [out], {0, 1, 2, 3, 4, 5, 6},
+                     device)
         return
     if block is None:
         block = kernels.BLOCK_CUDA if str(device).startswith("cuda") else kernels.BLOCK_CPU
@@ -196,8 +234,26 @@ def grid_segments_into(seg_a, seg_b, seg_gamma, rings, gamma, upstream, downstre
 
 def add_induced_velocity(out: wp.array, points: wp.array, seg_a, seg_b, seg_gamma,
                          symmetry: bool, core_radius: float, device: str):
-    """``out += velocity induced at points by the segments`` (kernels.induced_velocity_segments)."""
+    """``out += velocity induced at points by the segments``: on a CPU the lane kernel
+    (kernels.lane_velocity), on a GPU one thread a point (kernels.induced_velocity_segments)."""
     if points.shape[0] == 0 or seg_a.shape[0] == 0:
+        return
+    if not str(device).startswith("cuda"):
+        (p,), rows = pack_lanes([points.numpy()], symmetry)
+        groups = rows.shape[0]
+        v = [wp.empty(groups, dtype=kernels.lanes, device=device) for _ in range(3)]
+        launch_split(kernels.lane_velocity, groups,
+                     [*(_lanes(c, device) for c in p), seg_a, seg_b, seg_gamma,
+                      wp.float64(core_radius ** 2)], v, {0, 1, 2, 7, 8, 9}, device)
+        v = np.stack([c.numpy() for c in v], axis=-1)                  # (groups, LANES, 3)
+        per = rows.shape[1]
+        if symmetry:
+            v = v[:, :per] + v[:, per:] * _MIRROR
+        valid = rows >= 0
+        target = out.numpy()
+        target[rows[valid]] += v[valid]
+        if not _shares_memory(out, target):
+            out.assign(target)
         return
     launch_split(kernels.induced_velocity_segments, points.shape[0],
                  [points, seg_a, seg_b, seg_gamma, int(bool(symmetry)), wp.float64(core_radius ** 2)],
@@ -219,6 +275,11 @@ def add_grid_velocity(out: wp.array, points: wp.array, rings: wp.array, seg_gamm
     launch_split(kernels.grid_velocity_kernel(block), points.shape[0],
                  [points, rings, seg_gamma, int(bool(symmetry)), wp.float64(core_radius ** 2)],
                  [out], {0, 5}, device)
+
+
+def _shares_memory(array: wp.array, host: np.ndarray) -> bool:
+    """Whether ``array.numpy()`` returned a view of the array's memory (a CPU array) or a copy."""
+    return host.ctypes.data == array.ptr
 
 
 def root_on_plane(vertices: np.ndarray, symmetry: bool) -> bool:

@@ -67,8 +67,9 @@ def fill_segments(segments: SegmentSet, rings, gammas, upstream, downstream, on_
 
 def add_velocity(out: wp.array, points: wp.array, segment_sets, lattice: Lattice, device: str):
     """``out += velocity induced at points by every segment set`` (image vortices included)."""
+    cpu = not str(device).startswith("cuda")
     for s in segment_sets:
-        if len(s.grids) == len(s.offsets) - 1:      # structured: walk the grids
+        if len(s.grids) == len(s.offsets) - 1 and not cpu:     # structured: walk the grids
             for k, rings in enumerate(s.grids):
                 _device.add_grid_velocity(out, points, rings,
                                           s.gamma[int(s.offsets[k]):int(s.offsets[k + 1])],

@@ -699,3 +699,148 @@ def coarsen_wake(wake: wp.array2d(dtype=wp.vec3d), gamma: wp.array2d(dtype=wp.fl
             coarse_gamma[a, b] = weighted / area
         else:
             coarse_gamma[a, b] = plain / count
+
+
+# ---------------------------------------------------------------------------- CPU lanes
+# The CPU's induction kernels: one thread takes LANES target points at once and every source
+# segment is applied to all of them with the same arithmetic, written lane by lane in unrolled
+# loops, so that the compiler (clang, -march=native) packs the lanes into vector registers
+# (eight float64 in an AVX-512 register).  The segment's 1/|r1| and 1/|r2| and the final
+# 1/(4 pi |r1 x r2|^2) are folded into one division.  On a CPU core this is about four times the
+# segment rate of the scalar grid walks above (benchmarks/aero.py), which a GPU keeps.
+
+#: Target points per thread of the lane kernels.
+LANES = 8
+lanes = wp.types.vector(length=LANES, dtype=wp.float64)
+
+
+@wp.func
+def _lane_segment(x: lanes, y: lanes, z: lanes, a: wp.vec3d, b: wp.vec3d, core2: wp.float64):
+    """(c_x, c_y, c_z, f) per lane: the velocity of the unit segment a -> b at the lane's point is
+    ``f c``, c = r1 x r2 (zero inside the core of the segment's line or of either end)."""
+    r0 = b - a
+    cut = core2 * wp.dot(r0, r0)
+    cx = lanes()
+    cy = lanes()
+    cz = lanes()
+    f = lanes()
+    for l in range(LANES):
+        ax = x[l] - a[0]
+        ay = y[l] - a[1]
+        az = z[l] - a[2]
+        bx = x[l] - b[0]
+        by = y[l] - b[1]
+        bz = z[l] - b[2]
+        q1 = ax * ax + ay * ay + az * az
+        q2 = bx * bx + by * by + bz * bz
+        n1 = wp.sqrt(q1)
+        n2 = wp.sqrt(q2)
+        c0 = ay * bz - az * by
+        c1 = az * bx - ax * bz
+        c2 = ax * by - ay * bx
+        cc = c0 * c0 + c1 * c1 + c2 * c2
+        d = r0[0] * (ax * n2 - bx * n1) + r0[1] * (ay * n2 - by * n1) + r0[2] * (az * n2 - bz * n1)
+        margin = wp.min(cc - cut, wp.min(q1 - core2, q2 - core2))
+        den = wp.where(margin > ZERO, FOUR_PI * cc * n1 * n2, wp.float64(1.0))
+        cx[l] = c0
+        cy[l] = c1
+        cz[l] = c2
+        f[l] = wp.where(margin > ZERO, d / den, ZERO)
+    return cx, cy, cz, f
+
+
+@wp.kernel
+def lane_velocity(px: wp.array(dtype=lanes), py: wp.array(dtype=lanes), pz: wp.array(dtype=lanes),
+                  seg_a: wp.array(dtype=wp.vec3d), seg_b: wp.array(dtype=wp.vec3d),
+                  seg_gamma: wp.array(dtype=wp.float64), core2: wp.float64,
+                  ox: wp.array(dtype=lanes), oy: wp.array(dtype=lanes), oz: wp.array(dtype=lanes)):
+    """Velocity at each lane's point of the segments (end points, circulation); launch over the
+    groups of LANES points (coordinates by component).  Segments without circulation are skipped."""
+    t = wp.tid()
+    x = px[t]
+    y = py[t]
+    z = pz[t]
+    vx = lanes()
+    vy = lanes()
+    vz = lanes()
+    for s in range(seg_a.shape[0]):
+        g = seg_gamma[s]
+        if g != ZERO:
+            cx, cy, cz, f = _lane_segment(x, y, z, seg_a[s], seg_b[s], core2)
+            f = g * f
+            vx = vx + wp.cw_mul(f, cx)
+            vy = vy + wp.cw_mul(f, cy)
+            vz = vz + wp.cw_mul(f, cz)
+    ox[t] = vx
+    oy[t] = vy
+    oz[t] = vz
+
+
+@wp.func
+def _lane_normalwash(x: lanes, y: lanes, z: lanes, nx: lanes, ny: lanes, nz: lanes, a: wp.vec3d,
+                     b: wp.vec3d, core2: wp.float64) -> lanes:
+    cx, cy, cz, f = _lane_segment(x, y, z, a, b, core2)
+    return wp.cw_mul(f, wp.cw_mul(nx, cx) + wp.cw_mul(ny, cy) + wp.cw_mul(nz, cz))
+
+
+@functools.cache
+def lane_normalwash_kernel(per: int):
+    """``kernel(px, py, pz, nx, ny, nz, rows, rings, core2, col0, out)`` writes
+    ``out[rows[t, l], col0 + i n + j] = n . v_ij(x)`` for the unit rings of ring column j; launch
+    over (groups, n).  ``rows`` (groups, per) names each lane's row (-1: padding).  ``per`` is
+    LANES, or LANES / 2 when the upper half of the lanes holds the mirror images of the lower
+    half's points and normals (each row then gets the sum of its two lanes: the image).
+
+    The thread walks its column chordwise, one segment per iteration (the front of the first
+    ring, then each ring's left, right and rear, the rear being the next ring's front): a single
+    segment evaluation in the loop body is what lets the compiler keep the lanes in vector
+    registers (three calls per iteration ran at a third of the speed)."""
+
+    @wp.kernel(module="unique")
+    def lane_normalwash(px: wp.array(dtype=lanes), py: wp.array(dtype=lanes),
+                        pz: wp.array(dtype=lanes), nx: wp.array(dtype=lanes),
+                        ny: wp.array(dtype=lanes), nz: wp.array(dtype=lanes),
+                        rows: wp.array2d(dtype=int), rings: wp.array2d(dtype=wp.vec3d),
+                        core2: wp.float64, col0: int, out: wp.array2d(dtype=wp.float64)):
+        t, j = wp.tid()
+        x = px[t]
+        y = py[t]
+        z = pz[t]
+        ux = nx[t]
+        uy = ny[t]
+        uz = nz[t]
+        m = rings.shape[0] - 1
+        n = rings.shape[1] - 1
+        ring = lanes()
+        for s in range(3 * m + 1):
+            i = s / 3
+            kind = s - 3 * i        # 0: spanwise (i, j) -> (i, j + 1); 1: left; 2: right
+            ia = i
+            ja = j
+            ib = i
+            jb = j + 1
+            if kind == 1:
+                ib = i + 1
+                jb = j
+            if kind == 2:
+                ja = j + 1
+                ib = i + 1
+            w = _lane_normalwash(x, y, z, ux, uy, uz, rings[ia, ja], rings[ib, jb], core2)
+            if kind == 0:
+                if i > 0:           # the rear of ring (i - 1, j): that ring is complete
+                    ring = ring - w
+                    k = col0 + (i - 1) * n + j
+                    for l in range(per):
+                        r = rows[t, l]
+                        if r >= 0:
+                            if per < LANES:
+                                out[r, k] = ring[l] + ring[l + per]
+                            else:
+                                out[r, k] = ring[l]
+                ring = w            # the front of ring (i, j)
+            elif kind == 1:
+                ring = ring - w
+            else:
+                ring = ring + w
+
+    return lane_normalwash

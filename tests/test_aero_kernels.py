@@ -166,6 +166,38 @@ def test_grid_walk_velocity_block_sizes_match_rings(device):
     np.testing.assert_allclose(out.numpy(), ref, rtol=1e-11, atol=1e-12 * np.abs(ref).max())
 
 
+@pytest.mark.parametrize("symmetry", [False, True])
+@pytest.mark.parametrize("n_points", [1, 5, 13, 37])
+def test_cpu_lane_kernels_match_numpy(symmetry, n_points):
+    """The CPU's lane kernels (kernels.lane_normalwash, kernels.lane_velocity: 8 points a
+    thread, or 4 and their images) against the numpy rings, for point counts that leave every
+    kind of remainder, with points on end points, on a segment and inside the core (zero there)."""
+    from aerowarp import _device, _forces
+    from aerowarp.influence import segment_sets
+    rng = np.random.default_rng(10 + n_points)
+    lat = aerowarp.Lattice.from_grid(_random_grid(rng, 3, 7) + np.array([0.0, 0.1, 0.0]),
+                                     symmetry=symmetry)
+    rings = lat.rings[0]
+    points = rng.random((n_points, 3)) * np.array([1.0, 3.5, 0.5])
+    special = [rings[1, 2], 0.5 * (rings[2, 3] + rings[2, 4]), rings[0, 0] + 1e-10]
+    points[:min(3, n_points)] = special[:min(3, n_points)]
+    normals = rng.standard_normal((n_points, 3))
+    ref = numpy_ring_matrix(points, rings, symmetry, CORE)
+    out = wp.zeros((n_points, lat.n_panels), dtype=wp.float64, device="cpu")
+    _device.normalwash_into(out, wp.array(points, dtype=wp.vec3d), wp.array(normals, dtype=wp.vec3d),
+                            wp.array(rings, dtype=wp.vec3d), symmetry, CORE, 0, "cpu")
+    got = out.numpy()
+    assert np.all(np.isfinite(got))
+    np.testing.assert_allclose(got, np.einsum("pk,prk->pr", normals, ref), rtol=1e-11,
+                               atol=1e-12 * np.abs(ref).max())
+    gamma = rng.standard_normal(lat.n_panels)
+    (bound,) = segment_sets(lat, gamma, None, "cpu")
+    vel = wp.array(np.ones((n_points, 3)), dtype=wp.vec3d)      # the kernel adds to it
+    _forces.add_velocity(vel, wp.array(points, dtype=wp.vec3d), [bound], lat, "cpu")
+    np.testing.assert_allclose(vel.numpy() - 1.0, np.einsum("prk,r->pk", ref, gamma), rtol=1e-11,
+                               atol=1e-12 * np.abs(ref).max() * np.abs(gamma).max())
+
+
 def test_cpu_threads_change_nothing(monkeypatch):
     """Kernels split over CPU threads (aerowarp._device.launch_split) give the one-thread
     result bit for bit: every chunk writes its own rows."""

@@ -335,8 +335,9 @@ def test_convect_then_solve_is_a_step_and_a_rewind_point():
 
 def test_chunked_grid_velocity_matches_the_grid_walk():
     """The GPU path's chunked grid walk (run here on the CPU, with row chunks forced down to the
-    fewest rows) against the launch helper: the same sums in another order, 1e-14."""
-    from aerowarp import _forces, unsteady
+    fewest rows) against the whole-grid walk: the same sums in another order, 1e-14.  (The CPU's
+    own path is the lane kernel, another formula: tests/test_aero_kernels.py checks it.)"""
+    from aerowarp import _device, unsteady
 
     state = _heaving_state()
     _moving_run(state, 6)
@@ -346,7 +347,11 @@ def test_chunked_grid_velocity_matches_the_grid_walk():
     points = wp.array(pts, dtype=wp.vec3d, device="cpu")
     sets = [state._bound, state._wake_set]
     ref = wp.zeros(len(pts), dtype=wp.vec3d, device="cpu")
-    _forces.add_velocity(ref, points, sets, state.lattice, "cpu")
+    lat = state.lattice
+    for s in sets:
+        for k, rings in enumerate(s.grids):
+            _device.add_grid_velocity(ref, points, rings, s.gamma[int(s.offsets[k]):int(s.offsets[k + 1])],
+                                      lat.symmetry, lat.core_radius, "cpu")
     for threads in (unsteady._GPU_THREADS, 10):
         got = wp.zeros(len(pts), dtype=wp.vec3d, device="cpu")
         old, unsteady._GPU_THREADS = unsteady._GPU_THREADS, threads
