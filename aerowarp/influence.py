@@ -106,7 +106,8 @@ def normalwash_matrix(points, normals, ring_grids, symmetry: bool = False,
         raise ValueError(f"normals: expected shape {points.shape}, got {normals.shape}")
     device = _device.check_device(device)
     grids, n_cols = _device_grids(ring_grids, device)
-    out = wp.zeros((points.shape[0], n_cols), dtype=wp.float64, device=device)
+    # every column is written (a grid without rings has no columns): no zero fill
+    out = wp.empty((points.shape[0], n_cols), dtype=wp.float64, device=device)
     pts = _device.vec3(points, device)
     nrm = _device.vec3(normals, device)
     for g, col0 in grids:

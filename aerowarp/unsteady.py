@@ -451,7 +451,7 @@ class UnsteadyState:
         points = _device.vec3(colloc, dev)
         aic = None
         if key != self._lu_key:
-            aic = wp.zeros((lat.n_panels, lat.n_panels), dtype=wp.float64, device=dev)
+            aic = wp.empty((lat.n_panels, lat.n_panels), dtype=wp.float64, device=dev)
             normals = _device.vec3(lat.normals, dev)
             for k, col0 in enumerate(lat.panel_offsets[:-1]):
                 _device.normalwash_into(aic, points, normals, self._rings[k], lat.symmetry,
