@@ -157,8 +157,13 @@ def solve_with_wake(lat: Lattice, v_inf: np.ndarray, wake_grids, device: str,
                                lat.core_radius, device)
     shapes = [(w.shape[0] - 1, w.shape[1] - 1) for w in wake_grids]
     kutta = kutta_columns(lat, shapes)
-    matrix = a_bound.copy()     # + A_w K: each wake column onto its trailing-edge ring's
-    np.add.at(matrix, (slice(None), kutta), a_wake)
+    # + A_w K, in place (a fresh array): every wake ring of a column onto its trailing-edge ring
+    matrix = a_bound
+    w0 = 0
+    for (m, n), (kw, nw) in zip(lat.shapes, shapes):
+        te = kutta[w0:w0 + nw]
+        matrix[:, te] += a_wake[:, w0:w0 + kw * nw].reshape(-1, kw, nw).sum(axis=1)
+        w0 += kw * nw
     rhs = -lat.normals @ v_inf
     gamma = scipy.linalg.solve(matrix, rhs) if cache is None else cache.solve(matrix, rhs)
     if not np.all(np.isfinite(gamma)):
