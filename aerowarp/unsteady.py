@@ -66,8 +66,8 @@ class UnsteadyFlow:
         their area-weighted mean circulation (``aerowarp._far_wake``; the error of a block is
         about ``far_wake**2`` of its contribution).  The wake's own convection stays exact.
         None (the default): every wake ring is summed.  0.25 makes a step with a 20-chord wake
-        several times faster and changes the Pazy wing's gust response by about 1e-4 of its
-        peak (docs/timedomain.md).
+        several times faster and changes the Pazy wing's gust lift by about 2e-4 of its peak
+        (docs/uvlm.md).
     """
 
     free_stream: tuple

@@ -85,8 +85,8 @@ class CouplingSettings:
         Agglomerate the far wake in the velocity it induces on the wing (``aerowarp.UnsteadyFlow``'s
         ``far_wake``: blocks no larger than this times their distance from the trailing edge).
         None (the default): every wake ring exact.  0.25 changes the Pazy wing's gust lift by
-        about 5e-5 of its peak and its mean lift by 7e-5, and makes a step with a 20-chord
-        prescribed wake several times faster on a CPU.
+        about 2e-4 of its peak, its tip rise by 6e-5 and its mean lift by 7e-5, and makes a step
+        with a 20-chord prescribed wake several times faster on a CPU (docs/uvlm.md).
     """
 
     dt: float | None = None
