@@ -171,6 +171,10 @@ class UnsteadySnapshot:
     convected : bool
         Taken between :meth:`UnsteadyState.convect` and :meth:`UnsteadyState.solve`: the wake
         is already at the new time, its first row not yet attached to the new trailing edge.
+    lu_vertices : tuple of ndarray or None
+        Lattice vertices of the geometry whose influence matrix the state's LU factors are of
+        (None: no factors), and ``lu_age`` the steps since they were computed: a restore between
+        steps refactors that geometry, so that the steps after it take the same path.
     """
 
     time: float
@@ -180,6 +184,8 @@ class UnsteadySnapshot:
     wake_vertices: tuple
     wake_gamma: tuple
     convected: bool = False
+    lu_vertices: tuple | None = None
+    lu_age: int = 0
 
     @property
     def on_device(self) -> bool:
@@ -267,6 +273,8 @@ class UnsteadyState:
         self._partials = {}
         self._lu_key = None
         self._lu = None
+        self._lu_vertices = None    # the geometry of the factors, and the steps since
+        self._lu_age = 0
         # later solves of one step (the passes of a strong coupling, after a rewind to the
         # convected state) start GMRES from the factors of the step's first solve
         self._pass_cache = SteadyCache()
@@ -343,7 +351,7 @@ class UnsteadyState:
             wake_gamma = tuple(g.numpy().copy() for g in self._wake_gamma)
         return UnsteadySnapshot(self.time, self.n_steps, self.lattice,
                                 np.array(self._gamma_history), wake, wake_gamma,
-                                self._convected)
+                                self._convected, self._lu_vertices, self._lu_age)
 
     def restore(self, snapshot: UnsteadySnapshot) -> None:
         """Return to ``snapshot`` (of this state, or of one with the same lattice shapes, wake
@@ -382,7 +390,33 @@ class UnsteadyState:
         self._upload_gamma(self._gamma_history[0])
         if not self._convected:
             self._fill_segments(shed_in_wake=True)
-            self._pass_cache.lu = None
+            # between steps: the factors of the snapshot's geometry (a rewind within a step, to
+            # the convected state, keeps the current ones: they are a cache of that step)
+            self._restore_factors(snapshot.lu_vertices, snapshot.lu_age)
+
+    def _restore_factors(self, vertices, age: int) -> None:
+        self._lu_age = int(age)
+        if vertices is None:
+            self._pass_cache.lu = self._lu = self._lu_key = self._lu_vertices = None
+            return
+        lat = self.lattice.with_vertices(tuple(np.asarray(v, dtype=np.float64) for v in vertices))
+        key = tuple(r.tobytes() for r in lat.rings)
+        if key == self._lu_key and self._pass_cache.lu is not None:
+            return
+        rings = [_device.vec3(r, self.device) for r in lat.rings]
+        aic = self._queue_aic(lat, _device.vec3(lat.collocation, self.device), rings)
+        self._lu = self._pass_cache.lu = scipy.linalg.lu_factor(aic.numpy())
+        self._lu_key = key
+        self._lu_vertices = tuple(g.copy() for g in lat.surfaces)
+
+    def _queue_aic(self, lat: Lattice, points: wp.array, rings) -> wp.array:
+        """The normal-wash influence matrix of ``lat`` on the device (launched, not waited for)."""
+        aic = wp.empty((lat.n_panels, lat.n_panels), dtype=wp.float64, device=self.device)
+        normals = _device.vec3(lat.normals, self.device)
+        for k, col0 in enumerate(lat.panel_offsets[:-1]):
+            _device.normalwash_into(aic, points, normals, rings[k], lat.symmetry, lat.core_radius,
+                                    int(col0), self.device)
+        return aic
 
     # ------------------------------------------------------------------ the step
     def convect(self) -> None:
@@ -420,7 +454,11 @@ class UnsteadyState:
                       outputs=[self._wake_gamma_next[k]], device=dev)
         self._wake, self._wake_next = self._wake_next, self._wake
         self._wake_gamma, self._wake_gamma_next = self._wake_gamma_next, self._wake_gamma
-        self._pass_cache.lu = None      # the step's first solve factors its own matrix
+        # the factors are kept for _REFACTOR_EVERY steps: the solves in between run GMRES from
+        # them (a factorisation where GMRES does not converge)
+        self._lu_age += 1
+        if self._lu_age > _REFACTOR_EVERY:
+            self._pass_cache.lu = None
         self._convected = True
 
     def solve(self, vertices=None, vertex_velocities=None) -> UnsteadyForces:
@@ -451,11 +489,7 @@ class UnsteadyState:
         points = _device.vec3(colloc, dev)
         aic = None
         if key != self._lu_key:
-            aic = wp.empty((lat.n_panels, lat.n_panels), dtype=wp.float64, device=dev)
-            normals = _device.vec3(lat.normals, dev)
-            for k, col0 in enumerate(lat.panel_offsets[:-1]):
-                _device.normalwash_into(aic, points, normals, self._rings[k], lat.symmetry,
-                                        lat.core_radius, int(col0), dev)
+            aic = self._queue_aic(lat, points, self._rings)
         wake_wash = wp.zeros(colloc.shape[0], dtype=wp.vec3d, device=dev)
         self._add_induced(wake_wash, points, [self._wing_wake()])
 
@@ -535,13 +569,12 @@ class UnsteadyState:
         """Bound circulation from the normal-wash balance ``aic gamma = rhs``.
 
         ``key`` names the geometry (its ring vertices' bytes); ``aic`` is None when that is the
-        geometry of the last factorisation (a rigid wing): its LU factors then.  A new geometry
-        at the first solve after :meth:`convect`: a new factorisation.  A new geometry at a later
-        solve of the same step (a strong coupling's next pass, restored to the convected state):
-        GMRES preconditioned with the first solve's factors, to a relative residual of 1e-13
-        (``SteadyCache``; a factorisation if it does not get there).  Which path a solve takes
-        depends on the step alone, so a run resumed from a snapshot taken between steps
-        repeats the same arithmetic.
+        geometry of the last factorisation (a rigid wing): its LU factors then.  A new geometry:
+        GMRES preconditioned with the factors of the last factorised one, to a relative residual
+        of 1e-13 (``SteadyCache``), as long as those are at most ``_REFACTOR_EVERY`` steps old
+        and GMRES gets there; otherwise a new factorisation.  The path depends on the state
+        alone (a snapshot carries the factorised geometry and its age, and a restore between
+        steps refactors it), so a run resumed from a snapshot repeats the same arithmetic.
         """
         if aic is None:
             return scipy.linalg.lu_solve(self._lu, rhs)
@@ -556,6 +589,8 @@ class UnsteadyState:
             cache.factorisations += 1
             gamma = scipy.linalg.lu_solve(cache.lu, rhs)
         self._lu, self._lu_key = cache.lu, key
+        self._lu_vertices = tuple(g.copy() for g in self.lattice.surfaces)
+        self._lu_age = 0
         return gamma
 
     def _add_induced(self, out: wp.array, points: wp.array, sets) -> None:
@@ -598,6 +633,11 @@ def _add_grid_velocity_chunked(out: wp.array, points: wp.array, sets, lattice: L
             wp.launch(kernels.add_chunk_sums, dim=n_points, inputs=[partial], outputs=[out],
                       device=device)
 
+
+#: Steps an unsteady state keeps the LU factors of its influence matrix: the solves of the steps
+#: in between run GMRES preconditioned with them (a few matrix products) instead of a new
+#: factorisation.
+_REFACTOR_EVERY = 16
 
 #: Spanwise columns per strip of the chunked grid walk on a GPU.
 _GPU_BLOCK = 2

@@ -136,6 +136,8 @@ class Checkpoint:
     wake : (n_wake + 1, n_span + 1, 3) m, G frame; wake_gamma : (n_wake, n_span) m^2/s.
     gamma_history : (2, n_panels) bound circulation of the last two steps, newest first.
     aero_steps : steps the UVLM state has taken. omega : Aitken relaxation factor carried over.
+    lu_vertices : (n_chord + 1, n_span + 1, 3) m, G frame: the lattice whose influence matrix
+        the UVLM's LU factors are of (empty: none); lu_age : steps since they were computed.
     """
 
     step: int
@@ -151,6 +153,8 @@ class Checkpoint:
     gamma_history: np.ndarray
     aero_steps: int
     omega: float
+    lu_vertices: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lu_age: int = 0
 
     def save(self, path) -> None:
         """Write to an ``.npz`` file."""
@@ -161,7 +165,7 @@ class Checkpoint:
         """Read a file written by :meth:`save`."""
         with np.load(path) as data:
             values = {k: data[k] for k in cls.__dataclass_fields__}
-        for k in ("step", "aero_steps"):
+        for k in ("step", "aero_steps", "lu_age"):
             values[k] = int(values[k])
         for k in ("time", "omega"):
             values[k] = float(values[k])
@@ -298,10 +302,11 @@ class AeroelasticStepper:
         """The current state, copied to the host."""
         aero = self.aero.snapshot()
         s = self.beam_state
+        lu = np.zeros(0) if aero.lu_vertices is None else aero.lu_vertices[0].copy()
         return Checkpoint(self.n_steps, s.time, s.q.copy(), s.qd.copy(), s.qdd.copy(), s.accel.copy(),
                           self._loads_generalized.copy(), aero.lattice.surfaces[0].copy(),
                           aero.wake_vertices[0], aero.wake_gamma[0], aero.gamma_history, aero.n_steps,
-                          self._omega)
+                          self._omega, lu, aero.lu_age)
 
     def restore(self, checkpoint: Checkpoint) -> None:
         """Continue from ``checkpoint`` (of a stepper built with the same wing and settings)."""
@@ -313,7 +318,9 @@ class AeroelasticStepper:
         lattice = self._lattice0.with_vertices((np.array(c.vertices),))
         self.aero.restore(aerowarp.unsteady.UnsteadySnapshot(
             time=c.time, n_steps=c.aero_steps, lattice=lattice, gamma_history=np.array(c.gamma_history),
-            wake_vertices=(np.array(c.wake),), wake_gamma=(np.array(c.wake_gamma),)))
+            wake_vertices=(np.array(c.wake),), wake_gamma=(np.array(c.wake_gamma),),
+            lu_vertices=(np.array(c.lu_vertices),) if c.lu_vertices.size else None,
+            lu_age=int(c.lu_age)))
         loads = st.Loads(generalized=c.loads_generalized) + self._extra
         self.beam_state = st.BeamState(self.beam, c.q, c.qd, c.qdd, loads=loads, time=c.time, accel=c.accel)
         self._loads_generalized = np.array(c.loads_generalized, dtype=float)

@@ -302,6 +302,36 @@ def test_snapshot_restore_repeats_the_steps_bit_for_bit(on_device):
     np.testing.assert_array_equal(state.wake().vertices[0], other.wake().vertices[0])
 
 
+def test_factors_are_reused_for_steps_and_restored_with_a_snapshot():
+    """The LU factors of the influence matrix serve ``_REFACTOR_EVERY`` steps (GMRES from them in
+    between), the snapshot carries their geometry and age, and a fresh state restored from it
+    repeats the steps bit for bit across the next refactorisation; the circulation stays within
+    1e-12 of a run that factors every step."""
+    from aerowarp import unsteady
+
+    every = unsteady._REFACTOR_EVERY
+    state = _heaving_state()
+    _moving_run(state, 5)
+    snap = state.snapshot()
+    assert snap.lu_vertices is not None and snap.lu_age == 4
+    straight = _moving_run(state, every + 4, start=5)
+    assert state._pass_cache.factorisations == 2        # steps 1 and every + 2
+    other = _heaving_state()
+    other.restore(snap)
+    resumed = _moving_run(other, every + 4, start=5)
+    for a, b in zip(straight, resumed):
+        np.testing.assert_array_equal(a.gamma, b.gamma)
+    old, unsteady._REFACTOR_EVERY = unsteady._REFACTOR_EVERY, 0
+    try:
+        fresh = _heaving_state()
+        factored = _moving_run(fresh, every + 9)[5:]
+    finally:
+        unsteady._REFACTOR_EVERY = old
+    assert fresh._pass_cache.factorisations == every + 9
+    for a, b in zip(straight, factored):
+        np.testing.assert_allclose(a.gamma, b.gamma, rtol=0, atol=1e-12 * np.abs(b.gamma).max())
+
+
 def test_convect_then_solve_is_a_step_and_a_rewind_point():
     """``step`` = ``convect`` + ``solve``; a device snapshot taken after ``convect`` lets one step
     be solved again on another shape (the strong coupling's passes) with the same wake."""

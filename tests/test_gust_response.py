@@ -97,22 +97,25 @@ def test_loose_coupling_close_to_strong_at_small_steps(pazy_small):
 
 # ------------------------------------------------------------------ restart
 def test_restart_repeats_the_history_bit_for_bit(pazy_small, tmp_path):
+    """Split at step 8 of 24: the resumed half crosses the UVLM's refactorisation at step 18
+    (its LU factors serve 16 steps, and the checkpoint carries their geometry)."""
     gust = aerowarp.OneMinusCosineGust(length=0.5, amplitude=0.3, x0=-0.1)
     settings = CouplingSettings(wake_length_chords=2.0)
     eq = stability.static_equilibrium(pazy_small, 30.0, 1.225, 5.0)
 
     one = AeroelasticStepper(pazy_small, 30.0, 1.225, 5.0, gust, settings, equilibrium=eq)
-    straight = [one.step() for _ in range(12)]
+    straight = [one.step() for _ in range(24)]
+    assert one.aero._pass_cache.factorisations >= 2
 
     first = AeroelasticStepper(pazy_small, 30.0, 1.225, 5.0, gust, settings, equilibrium=eq)
-    for _ in range(6):
+    for _ in range(8):
         first.step()
     first.checkpoint().save(tmp_path / "run.npz")
     second = AeroelasticStepper(pazy_small, 30.0, 1.225, 5.0, gust, settings, equilibrium=eq)
     second.restore(Checkpoint.load(tmp_path / "run.npz"))
-    resumed = [second.step() for _ in range(6)]
+    resumed = [second.step() for _ in range(16)]
 
-    for a, b in zip(straight[6:], resumed):
+    for a, b in zip(straight[8:], resumed):
         assert a.time == b.time
         np.testing.assert_array_equal(a.beam_state.q, b.beam_state.q)
         np.testing.assert_array_equal(a.beam_state.qd, b.beam_state.qd)
