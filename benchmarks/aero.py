@@ -181,8 +181,10 @@ def main(argv=None):
     parser.add_argument("--agreement", action="store_true",
                         help="only compare results on --device against the CPU")
     parser.add_argument("--block", default="default",
-                        help="spanwise columns per thread: 'default' (the device's), a number, "
-                             "or 'auto': the fastest of 1, 2, 4, 8 at the largest size")
+                        help="'default': the device's kernel (the lane kernel on a CPU, the column "
+                             "walk with 2 columns a thread on a GPU); a number: the column walk "
+                             "with that many spanwise columns per thread; 'auto': the fastest "
+                             "walk of 1, 2, 4, 8 at the largest size")
     parser.add_argument("--naive", action="store_true",
                         help="also time a one-thread-per-pair Warp kernel (GPU baseline)")
     args = parser.parse_args(argv)
@@ -206,10 +208,12 @@ def main(argv=None):
             if best is None or rate > best[1]:
                 best = (b, rate)
         block = best[0]
-    if block == "default":
-        block = kernels.BLOCK_CUDA if device.startswith("cuda") else kernels.BLOCK_CPU
-    block = int(block)
-    print(f"AIC kernel: {block} spanwise columns per thread")
+    if block == "default" and not device.startswith("cuda"):
+        block = None
+        print(f"AIC kernel: CPU lanes ({kernels.LANES} targets a thread)")
+    else:
+        block = kernels.BLOCK_CUDA if block == "default" else int(block)
+        print(f"AIC kernel: column walk, {block} spanwise columns per thread")
     print(f"{'panels':>7} {'interactions':>13} {'warp s':>10} {'warp int/s':>11} "
           f"{'naive int/s':>11} {'numpy s':>9} {'numpy int/s':>11} {'speed-up':>8}")
     for n_panels, t_warp, t_naive, t_np in bench_aic(device, args.sizes, args.numpy_max,
