@@ -145,6 +145,24 @@ def _strips(wing: WingModel, beam: st.Beam) -> StripMap:
                           wing.chord_fractions(), np.radians(wing.twist_deg))
 
 
+#: (wing, pitched beam, strip map) of recent (wing, angle) pairs: a sweep or a repeated solve
+#: builds them once (both are immutable).
+_MODELS: dict = {}
+
+
+def _pitched_model(wing: WingModel, alpha_deg: float) -> tuple[st.Beam, StripMap]:
+    key = (id(wing), float(alpha_deg))
+    hit = _MODELS.get(key)
+    if hit is not None and hit[0] is wing:
+        return hit[1], hit[2]
+    beam = wing.pitched_beam(alpha_deg)
+    strips = _strips(wing, beam)
+    if len(_MODELS) >= 16:
+        _MODELS.clear()
+    _MODELS[key] = (wing, beam, strips)
+    return beam, strips
+
+
 def aero_loads(wing: WingModel, strips: StripMap, state: st.BeamState | None, velocity: float,
                density: float, device: str, cache: aerowarp.SteadyCache | None = None):
     """Steady UVLM on the shape of ``state``: (lattice, solution, beam nodal Loads)."""
@@ -190,8 +208,7 @@ def static_equilibrium(
         If the coupled iteration does not converge in ``max_iter`` or diverges; with the history.
     """
     _check_conditions(velocity, density, alpha_deg)
-    beam = wing.pitched_beam(alpha_deg)
-    strips = _strips(wing, beam)
+    beam, strips = _pitched_model(wing, alpha_deg)
     extra = st.Loads(gravity=GRAVITY) if gravity else st.Loads()
     free = beam.free_dofs
     if initial is not None:
