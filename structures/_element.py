@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import NamedTuple
 
 import casadi as ca
 
@@ -134,10 +135,45 @@ def _split(data, layout):
 
 
 def _lagrange_terms(r_static, kinetic, q, qd, qdd):
-    """Inertia by Lagrange's equations, then all Jacobians."""
+    """Inertia by Lagrange's equations, then all Jacobians; also the inertia force ``M(q) qdd``
+    (the part of the residual linear in the accelerations: ``p = dT/dqd = M(q) qd``)."""
     p = ca.gradient(kinetic, qd)
-    r = r_static + ca.jtimes(p, q, qd) + ca.jtimes(p, qd, qdd) - ca.gradient(kinetic, q)
-    return r, ca.jacobian(r, q), ca.jacobian(r, qd), ca.jacobian(r, qdd)
+    convective = ca.jtimes(p, q, qd)
+    inertia = ca.jtimes(p, qd, qdd)
+    r = r_static + convective + inertia - ca.gradient(kinetic, q)
+    return r, ca.jacobian(r, q), ca.jacobian(r, qd), ca.jacobian(r, qdd), inertia
+
+
+class BeamFunctions(NamedTuple):
+    """The CasADi functions of one element type (or of a node).
+
+    - ``static(q, data) -> (r, K, U)``
+    - ``dynamic(q, qd, qdd, data) -> (r, K, C, M, U, T)``
+    - ``static_residual(q, data) -> r``, the same ``r`` as ``static`` without the tangent
+    - ``dynamic_residual(q, qd, qdd, data) -> (r, F)``, the same ``r`` as ``dynamic`` and the
+      inertia force ``F = M qdd``, without the tangents (a Newton iteration's convergence check)
+
+    The residual-only functions are built from the same expressions, so their ``r`` is the
+    tangent functions' ``r`` bit for bit.
+    """
+
+    static: ca.Function
+    dynamic: ca.Function
+    static_residual: ca.Function
+    dynamic_residual: ca.Function
+
+
+def _functions(name: str, q, qd, qdd, data, r_static, k_static, strain_energy, kinetic) -> BeamFunctions:
+    r, K, C, M, inertia = _lagrange_terms(r_static, kinetic, q, qd, qdd)
+    return BeamFunctions(
+        ca.Function(f"{name}_static", [q, data], [r_static, k_static, strain_energy],
+                    ["q", "data"], ["r", "K", "U"], _OPTS),
+        ca.Function(f"{name}_dynamic", [q, qd, qdd, data], [r, K, C, M, strain_energy, kinetic],
+                    ["q", "qd", "qdd", "data"], ["r", "K", "C", "M", "U", "T"], _OPTS),
+        ca.Function(f"{name}_static_residual", [q, data], [r_static], ["q", "data"], ["r"], _OPTS),
+        ca.Function(f"{name}_dynamic_residual", [q, qd, qdd, data], [r, inertia],
+                    ["q", "qd", "qdd", "data"], ["r", "F"], _OPTS),
+    )
 
 
 @functools.lru_cache(maxsize=None)
@@ -146,10 +182,7 @@ def element_functions(n_nodes: int, n_gk: int, n_gm: int):
 
     ``n_gk`` Gauss points integrate the strain energy (reduced integration, ``n_nodes - 1``, keeps
     the shear-deformable element free of locking) and ``n_gm`` integrate inertia and distributed
-    loads. Returns ``(static, dynamic)``:
-
-    - ``static(q, data) -> (r, K, U)``
-    - ``dynamic(q, qd, qdd, data) -> (r, K, C, M, U, T)``
+    loads. Returns the :class:`BeamFunctions`.
     """
     nd = 6 * n_nodes
     layout = element_layout(n_nodes, n_gk, n_gm)
@@ -211,25 +244,16 @@ def element_functions(n_nodes: int, n_gk: int, n_gm: int):
         work += w * ca.dot(d["m_fol"], R0.T @ material(psi, psi_var))
 
     r_static = ca.gradient(strain_energy, q) - ca.gradient(work, v)
-    k_static = ca.jacobian(r_static, q)
-    static = ca.Function(
-        f"beam{n_nodes}_static", [q, data], [r_static, k_static, strain_energy],
-        ["q", "data"], ["r", "K", "U"], _OPTS,
-    )
-    r, K, C, M = _lagrange_terms(r_static, kinetic, q, qd, qdd)
-    dynamic = ca.Function(
-        f"beam{n_nodes}_dynamic", [q, qd, qdd, data], [r, K, C, M, strain_energy, kinetic],
-        ["q", "qd", "qdd", "data"], ["r", "K", "C", "M", "U", "T"], _OPTS,
-    )
-    return static, dynamic
+    return _functions(f"beam{n_nodes}", q, qd, qdd, data, r_static, ca.jacobian(r_static, q),
+                      strain_energy, kinetic)
 
 
 @functools.lru_cache(maxsize=None)
 def node_functions():
     """CasADi functions of one node: lumped mass (offset, inertia) and nodal loads.
 
-    Returns ``(static, dynamic)`` with the same outputs as :func:`element_functions` (no ``U``
-    for the static one's strain energy: it is zero).
+    Returns the :class:`BeamFunctions`, with the outputs of :func:`element_functions` (``U``,
+    the strain energy, is zero).
     """
     layout = node_layout()
     q = ca.SX.sym("q", 6)
@@ -254,14 +278,4 @@ def node_functions():
     work += ca.dot(d["m_dead"], rot_var)
     work += ca.dot(d["m_fol"], R0.T @ material(psi, v[3:6]))
     r_static = -ca.gradient(work, v)
-    zero = ca.SX(0)
-    static = ca.Function(
-        "node_static", [q, data], [r_static, ca.jacobian(r_static, q), zero],
-        ["q", "data"], ["r", "K", "U"], _OPTS,
-    )
-    r, K, C, M = _lagrange_terms(r_static, kinetic, q, qd, qdd)
-    dynamic = ca.Function(
-        "node_dynamic", [q, qd, qdd, data], [r, K, C, M, zero, kinetic],
-        ["q", "qd", "qdd", "data"], ["r", "K", "C", "M", "U", "T"], _OPTS,
-    )
-    return static, dynamic
+    return _functions("node", q, qd, qdd, data, r_static, ca.jacobian(r_static, q), ca.SX(0), kinetic)

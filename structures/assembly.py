@@ -3,18 +3,23 @@
 An :class:`Assembler` is made once per beam (``assembler(beam)`` caches it on the beam): it holds
 the element and node functions mapped over the beam, the constant quadrature data, and the
 sparsity pattern of the free degrees of freedom. Evaluations only fill in the changing columns
-(CRV unwrapping, loads) and scatter the element blocks with one ``bincount``.
+(CRV unwrapping, loads) of arrays bound to the CasADi functions once (``Function.buffer``, no
+argument conversion per call) and scatter the element blocks' nonzeros with one ``bincount``.
+The residual-only functions serve the evaluations that need no tangent (a Newton iteration's
+convergence check, reactions, load scales).
 """
 
 from __future__ import annotations
 
 import functools
+import threading
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from ._element import element_functions, element_layout, node_functions, node_layout
+from ._element import BeamFunctions, element_functions, element_layout, node_functions, node_layout
 from ._jit import compiled
 from .beam import Beam
 from .exceptions import ShapeError
@@ -40,37 +45,103 @@ class Assembled:
 
 
 @functools.lru_cache(maxsize=None)
-def compiled_element_functions(n_nodes: int, n_gk: int, n_gm: int):
+def compiled_element_functions(n_nodes: int, n_gk: int, n_gm: int) -> BeamFunctions:
     """The element functions, natively compiled where possible (see structures._jit)."""
-    return tuple(compiled(f) for f in element_functions(n_nodes, n_gk, n_gm))
+    return BeamFunctions(*(compiled(f) for f in element_functions(n_nodes, n_gk, n_gm)))
 
 
 @functools.lru_cache(maxsize=None)
-def compiled_node_functions():
-    return tuple(compiled(f) for f in node_functions())
+def compiled_node_functions() -> BeamFunctions:
+    return BeamFunctions(*(compiled(f) for f in node_functions()))
 
 
 class _Pattern:
-    """Scatter of dense blocks (n_blocks, nd, nd) at dof lists (n_blocks, nd) into CSR on free dofs."""
+    """CSR structure on the free dofs of dense blocks (n_blocks, nd, nd) at dof lists (n_blocks, nd).
+
+    Each function output scatters only its structural nonzeros into it (:meth:`scatter`), in the
+    order of the blocks, so an entry shared by several blocks sums them in that order.
+    """
 
     def __init__(self, dof_lists: list[np.ndarray], free_map: np.ndarray, n_free: int):
-        rows, cols = [], []
-        for dofs in dof_lists:
-            rows.append(np.repeat(dofs, dofs.shape[1], axis=1).ravel())
-            cols.append(np.tile(dofs, (1, dofs.shape[1])).ravel())
-        rows, cols = free_map[np.concatenate(rows)], free_map[np.concatenate(cols)]
-        self.keep = (rows >= 0) & (cols >= 0)
-        keys = rows[self.keep].astype(np.int64) * n_free + cols[self.keep]
-        unique, self.inverse = np.unique(keys, return_inverse=True)
-        self.indices = (unique % n_free).astype(np.int32)
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(unique // n_free, minlength=n_free))])
-        self.nnz = unique.size
-        self.n_free = n_free
+        self.dof_lists, self.free_map, self.n_free = dof_lists, free_map, n_free
+        rows, cols = self._pairs([(np.repeat(np.arange(d.shape[1]), d.shape[1]),
+                                   np.tile(np.arange(d.shape[1]), d.shape[1])) for d in dof_lists])
+        keep = (rows >= 0) & (cols >= 0)
+        self.keys = np.unique(rows[keep].astype(np.int64) * n_free + cols[keep])
+        self.indices = (self.keys % n_free).astype(np.int32)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(self.keys // n_free, minlength=n_free))])
+        self.indptr = self.indptr.astype(np.int32)
+        self.nnz = self.keys.size
+        for a in (self.keys, self.indices, self.indptr):
+            a.flags.writeable = False
+
+    def _pairs(self, local: list[tuple[np.ndarray, np.ndarray]]):
+        """Free-dof (row, col) of the local entries ``local`` of every block, block by block."""
+        rows = [self.free_map[d[:, r].ravel()] for d, (r, _) in zip(self.dof_lists, local)]
+        cols = [self.free_map[d[:, c].ravel()] for d, (_, c) in zip(self.dof_lists, local)]
+        return np.concatenate(rows), np.concatenate(cols)
+
+    def scatter(self, local: list[tuple[np.ndarray, np.ndarray]]) -> "_Scatter":
+        """The scatter of outputs whose blocks hold the entries ``local`` (rows, cols) per dof list."""
+        rows, cols = self._pairs(local)
+        keep = (rows >= 0) & (cols >= 0)
+        position = np.searchsorted(self.keys, rows[keep].astype(np.int64) * self.n_free + cols[keep])
+        return _Scatter(self, keep, position)
+
+
+@dataclass(frozen=True)
+class _Scatter:
+    pattern: _Pattern
+    keep: np.ndarray
+    position: np.ndarray
+
+    def data(self, blocks: list[np.ndarray]) -> np.ndarray:
+        """CSR data (nnz,) of the blocks' nonzeros, each (n_blocks, nnz_block)."""
+        values = np.concatenate([b.ravel() for b in blocks])[self.keep]
+        return np.bincount(self.position, weights=values, minlength=self.pattern.nnz)
 
     def matrix(self, blocks: list[np.ndarray]) -> sp.csr_matrix:
-        values = np.concatenate([b.ravel() for b in blocks])[self.keep]
-        data = np.bincount(self.inverse, weights=values, minlength=self.nnz)
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n_free, self.n_free))
+        """A CSR matrix with its own copy of the structure (a caller may change it in place)."""
+        p = self.pattern
+        return sp.csr_matrix((self.data(blocks), p.indices.copy(), p.indptr.copy()), shape=(p.n_free, p.n_free))
+
+
+def _nonzeros(f: ca.Function, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols) of output ``i``'s structural nonzeros, in CasADi's (column-major) order."""
+    rows, cols = f.sparsity_out(i).get_triplet()
+    return np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
+
+
+class _Workspace:
+    """Inputs and outputs of one family's mapped functions (elements or nodes), bound once as
+    CasADi FunctionBuffers: an evaluation fills the input arrays in place and copies nothing.
+
+    Arrays are (n, size) row-major, which is CasADi's column-major layout of its (size, n)
+    mapped arguments; output ``i`` of a function is (n, nnz of one block's output ``i``). One
+    workspace per thread (the outputs are overwritten by the next evaluation).
+    """
+
+    def __init__(self, functions: BeamFunctions, n: int, nd: int, data: np.ndarray):
+        self.q, self.qd, self.qdd = np.zeros((n, nd)), np.zeros((n, nd)), np.zeros((n, nd))
+        self.data = data.copy()
+        self._bound = {}
+        for name, f in functions._asdict().items():
+            mapped = f.map(n)
+            buffer, call = mapped.buffer()
+            args = (self.q, self.data) if f.n_in() == 2 else (self.q, self.qd, self.qdd, self.data)
+            outs = tuple(np.zeros((n, f.nnz_out(i))) for i in range(f.n_out()))
+            for i, a in enumerate(args):
+                buffer.set_arg(i, memoryview(a))
+            for i, a in enumerate(outs):
+                buffer.set_res(i, memoryview(a))
+            self._bound[name] = (buffer, call, outs)
+
+    def __call__(self, name: str) -> tuple[np.ndarray, ...]:
+        buffer, call, outs = self._bound[name]
+        call()
+        if buffer.ret() != 0:
+            raise RuntimeError(f"evaluation of the {name} beam function failed (code {buffer.ret()})")
+        return outs
 
 
 def _row_slices(layout: dict[str, int]) -> tuple[dict[str, slice], int]:
@@ -82,11 +153,6 @@ def _row_slices(layout: dict[str, int]) -> tuple[dict[str, slice], int]:
     return rows, start
 
 
-def _blocks(dm, n_blocks: int, nd: int) -> np.ndarray:
-    """Mapped CasADi matrix output (nd, nd * n) -> (n, nd, nd)."""
-    return np.asarray(dm).reshape(nd, n_blocks, nd).transpose(1, 0, 2)
-
-
 class Assembler:
     """Evaluates a beam's residual and tangents. Build with :func:`assembler`."""
 
@@ -95,16 +161,13 @@ class Assembler:
         k = beam.element_nodes
         g = beam._gauss
         self.n_gk, self.n_gm = g["n_gk"], g["n_gm"]
-        static, dynamic = compiled_element_functions(k, self.n_gk, self.n_gm)
-        nstatic, ndynamic = compiled_node_functions()
+        self._functions = (compiled_element_functions(k, self.n_gk, self.n_gm), compiled_node_functions())
         n_el, n_nodes = beam.n_elements, beam.n_nodes
-        self._el_static, self._el_dynamic = static.map(n_el), dynamic.map(n_el)
-        self._nd_static, self._nd_dynamic = nstatic.map(n_nodes), ndynamic.map(n_nodes)
         self.nd = 6 * k
 
         self._el_rows, n_rows = _row_slices(element_layout(k, self.n_gk, self.n_gm))
-        data = np.zeros((n_rows, n_el))
-        put = lambda name, arr: data.__setitem__(self._el_rows[name], arr.reshape(n_el, -1).T)  # noqa: E731
+        data = np.zeros((n_el, n_rows))
+        put = lambda name, arr: data.__setitem__((slice(None), self._el_rows[name]), arr.reshape(n_el, -1))  # noqa: E731
         put("Nk", g["k"]["N"])
         put("dNk", g["k"]["dNds"])
         put("wk", g["k"]["wds"])
@@ -118,12 +181,12 @@ class Assembler:
         self._el_data = data
 
         self._nd_rows, n_rows = _row_slices(node_layout())
-        ndata = np.zeros((n_rows, n_nodes))
+        ndata = np.zeros((n_nodes, n_rows))
         nm = beam.node_masses
-        ndata[self._nd_rows["R0"]] = beam.frames.reshape(n_nodes, 9).T
-        ndata[self._nd_rows["mass"]] = nm["mass"][None, :]
-        ndata[self._nd_rows["offset"]] = nm["offset"].T
-        ndata[self._nd_rows["inertia"]] = nm["inertia"].reshape(n_nodes, 9).T
+        ndata[:, self._nd_rows["R0"]] = beam.frames.reshape(n_nodes, 9)
+        ndata[:, self._nd_rows["mass"]] = nm["mass"][:, None]
+        ndata[:, self._nd_rows["offset"]] = nm["offset"]
+        ndata[:, self._nd_rows["inertia"]] = nm["inertia"].reshape(n_nodes, 9)
         self._nd_data = ndata
 
         self.element_dofs = (6 * beam.elements[:, :, None] + np.arange(6)).reshape(n_el, -1)
@@ -132,12 +195,33 @@ class Assembler:
         free_map = -np.ones(beam.n_dof, dtype=int)
         free_map[self.free] = np.arange(self.free.size)
         self._free_map = free_map
+        # residual scatter: local dof a of every element, then of the next, as np.add.at would
+        self._el_index = self.element_dofs.T.ravel()
         self.pattern = _Pattern([self.element_dofs, self.node_dofs], free_map, self.free.size)
+        el_f, nd_f = self._functions
+        # (static K), (dynamic K, C, M): each with its own structural nonzeros
+        self._scatters = {
+            (kind, i): self.pattern.scatter([_nonzeros(getattr(el_f, kind), i), _nonzeros(getattr(nd_f, kind), i)])
+            for kind, outputs in (("static", (1,)), ("dynamic", (1, 2, 3))) for i in outputs
+        }
+        self._local = threading.local()
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        del state["_local"]   # per-thread CasADi buffers: rebuilt on first use
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._local = threading.local()
 
     # ------------------------------------------------------------------ helpers
     def wraps(self, q: np.ndarray) -> np.ndarray:
         """Per element and node, the number of turns (-1, 0, 1) that makes its CRVs continuous."""
         psi = q.reshape(-1, 6)[:, 3:][self.beam.elements]  # (n_el, k, 3)
+        if np.abs(psi).max(initial=0.0) < np.pi / (2 * np.sqrt(3)):
+            # every |psi| < pi / 2: no added turn brings a node nearer to another
+            return np.zeros(psi.shape[:2])
         norm = np.linalg.norm(psi, axis=2, keepdims=True)
         unit = np.divide(psi, norm, out=np.zeros_like(psi), where=norm > 1e-12)
         candidates = psi[None] + np.array([-1.0, 0.0, 1.0])[:, None, None, None] * 2 * np.pi * unit[None]
@@ -153,66 +237,102 @@ class Assembler:
             if np.shape(v) != (n,):
                 raise ShapeError(f"{name} must have shape ({n},), got {np.shape(v)}")
 
-    def _element_data(self, q: np.ndarray, loads: dict) -> np.ndarray:
-        data = self._el_data.copy()
-        rows = self._el_rows
-        data[rows["wrap"]] = self.wraps(q).T
-        data[rows["f_dead"]] = loads["distributed_force"].T
-        data[rows["m_dead"]] = loads["distributed_moment"].T
-        data[rows["f_fol"]] = loads["follower_distributed_force"].T
-        data[rows["m_fol"]] = loads["follower_distributed_moment"].T
-        data[rows["gravity"]] = loads["gravity"][:, None]
-        return data
+    def _workspaces(self) -> tuple[_Workspace, _Workspace]:
+        ws = getattr(self._local, "workspaces", None)
+        if ws is None:
+            beam = self.beam
+            el_f, nd_f = self._functions
+            ws = (_Workspace(el_f, beam.n_elements, self.nd, self._el_data),
+                  _Workspace(nd_f, beam.n_nodes, 6, self._nd_data))
+            self._local.workspaces = ws
+        return ws
 
-    def _node_data(self, loads: dict) -> np.ndarray:
-        data = self._nd_data.copy()
-        rows = self._nd_rows
-        data[rows["f_dead"]] = loads["nodal_force"].T
-        data[rows["m_dead"]] = loads["nodal_moment"].T
-        data[rows["f_fol"]] = loads["follower_force"].T
-        data[rows["m_fol"]] = loads["follower_moment"].T
-        data[rows["gravity"]] = loads["gravity"][:, None]
-        return data
+    def _load(self, q: np.ndarray, qd: np.ndarray | None, qdd: np.ndarray | None, res: dict):
+        """The workspaces with the state and the loads filled in."""
+        el, nd = self._workspaces()
+        el.q[:] = q[self.element_dofs]
+        nd.q[:] = q.reshape(-1, 6)
+        if qd is not None:
+            el.qd[:], el.qdd[:] = qd[self.element_dofs], qdd[self.element_dofs]
+            nd.qd[:], nd.qdd[:] = qd.reshape(-1, 6), qdd.reshape(-1, 6)
+        rows, data = self._el_rows, el.data
+        data[:, rows["wrap"]] = self.wraps(q)
+        data[:, rows["f_dead"]] = res["distributed_force"]
+        data[:, rows["m_dead"]] = res["distributed_moment"]
+        data[:, rows["f_fol"]] = res["follower_distributed_force"]
+        data[:, rows["m_fol"]] = res["follower_distributed_moment"]
+        data[:, rows["gravity"]] = res["gravity"]
+        rows, data = self._nd_rows, nd.data
+        data[:, rows["f_dead"]] = res["nodal_force"]
+        data[:, rows["m_dead"]] = res["nodal_moment"]
+        data[:, rows["f_fol"]] = res["follower_force"]
+        data[:, rows["m_fol"]] = res["follower_moment"]
+        data[:, rows["gravity"]] = res["gravity"]
+        return el, nd
 
-    def _full_vector(self, el_r, nd_r, loads: dict) -> np.ndarray:
-        r = np.zeros(self.beam.n_dof)
-        np.add.at(r, self.element_dofs.T, np.asarray(el_r))
-        r += np.asarray(nd_r).T.ravel()
-        return r - loads["generalized"]
+    def _evaluate(self, kind: str, q, qd, qdd, res: dict):
+        """Outputs of the element and node functions ``kind`` (a BeamFunctions field) at the state."""
+        el, nd = self._load(q, qd, qdd, res)
+        return el(kind), nd(kind)
+
+    def _full_vector(self, el_r: np.ndarray, nd_r: np.ndarray, res: dict) -> np.ndarray:
+        """Element (n_el, nd) and node (n_nodes, 6) vectors summed into (n_dof,), less the
+        generalised loads."""
+        r = np.bincount(self._el_index, weights=el_r.T.ravel(), minlength=self.beam.n_dof)
+        r += nd_r.ravel()
+        return r - res["generalized"]
+
+    def _dense_blocks(self, kind: str, i: int, values: np.ndarray, node: bool = False) -> np.ndarray:
+        """Output ``i`` of ``kind`` as dense blocks (n_blocks, nd, nd)."""
+        f = getattr(self._functions[int(node)], kind)
+        rows, cols = _nonzeros(f, i)
+        nd = f.size1_out(i)
+        blocks = np.zeros((values.shape[0], nd, nd))
+        blocks[:, rows, cols] = values
+        return blocks
 
     # ------------------------------------------------------------------ evaluations
     def static(self, q: np.ndarray, loads: Loads | None, tangent: bool = True) -> Assembled:
-        """Residual (internal minus applied forces) and tangent stiffness at ``q`` (n_dof,)."""
+        """Residual (internal minus applied forces) and tangent stiffness at ``q`` (n_dof,).
+
+        ``tangent=False``: the residual alone (no K, and no strain energy), from the
+        residual-only functions.
+        """
         self._check(q=q)
         res = (loads or Loads()).resolved(self.beam)
-        el = self._el_static(q[self.element_dofs].T, self._element_data(q, res))
-        nd = self._nd_static(q.reshape(-1, 6).T, self._node_data(res))
+        if not tangent:
+            el, nd = self._evaluate("static_residual", q, None, None, res)
+            return Assembled(self._full_vector(el[0], nd[0], res)[self.free])
+        el, nd = self._evaluate("static", q, None, None, res)
         r = self._full_vector(el[0], nd[0], res)[self.free]
-        K = None
-        if tangent:
-            K = self.pattern.matrix([_blocks(el[1], self.beam.n_elements, self.nd),
-                                     _blocks(nd[1], self.beam.n_nodes, 6)])
-        return Assembled(r, K, strain_energy=float(np.sum(np.asarray(el[2]))))
+        K = self._scatters["static", 1].matrix([el[1], nd[1]])
+        return Assembled(r, K, strain_energy=float(np.sum(el[2])))
 
     def dynamic(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, loads: Loads | None) -> Assembled:
-        """Residual with inertia, and K = dr/dq, C = dr/dqd, M = dr/dqdd at (q, qd, qdd)."""
+        """Residual with inertia, and K = dr/dq, C = dr/dqd, M = dr/dqdd at (q, qd, qdd).
+
+        K, C and M share one CSR structure (``self.pattern``), explicit zeros included.
+        """
+        self._check(q=q, qd=qd, qdd=qdd)
         res = (loads or Loads()).resolved(self.beam)
-        el, nd = self._evaluate_dynamic(q, qd, qdd, res)
-        n_el, n_n = self.beam.n_elements, self.beam.n_nodes
-        mats = [self.pattern.matrix([_blocks(el[i], n_el, self.nd), _blocks(nd[i], n_n, 6)]) for i in (1, 2, 3)]
+        el, nd = self._evaluate("dynamic", q, qd, qdd, res)
+        mats = [self._scatters["dynamic", i].matrix([el[i], nd[i]]) for i in (1, 2, 3)]
         return Assembled(
             self._full_vector(el[0], nd[0], res)[self.free], *mats,
-            strain_energy=float(np.sum(np.asarray(el[4]))),
-            kinetic_energy=float(np.sum(np.asarray(el[5])) + np.sum(np.asarray(nd[5]))),
+            strain_energy=float(np.sum(el[4])),
+            kinetic_energy=float(np.sum(el[5]) + np.sum(nd[5])),
         )
 
-    def _evaluate_dynamic(self, q, qd, qdd, res: dict):
-        """The mapped element and node functions with inertia at (q, qd, qdd)."""
+    def dynamic_residual(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                         loads: Loads | None) -> tuple[np.ndarray, np.ndarray]:
+        """The residual of :meth:`dynamic` (bit for bit) and the inertia force ``M qdd`` on the
+        free dofs, (n_free,) each, without the tangents: about a sixth of the work."""
         self._check(q=q, qd=qd, qdd=qdd)
-        ed = self.element_dofs.T
-        el = self._el_dynamic(q[ed], qd[ed], qdd[ed], self._element_data(q, res))
-        nq = lambda x: x.reshape(-1, 6).T  # noqa: E731
-        return el, self._nd_dynamic(nq(q), nq(qd), nq(qdd), self._node_data(res))
+        res = (loads or Loads()).resolved(self.beam)
+        el, nd = self._evaluate("dynamic_residual", q, qd, qdd, res)
+        no_loads = {"generalized": 0.0}
+        return (self._full_vector(el[0], nd[0], res)[self.free],
+                self._full_vector(el[1], nd[1], no_loads)[self.free])
 
     def clamped_rows(self, q: np.ndarray, loads: Loads | None) -> np.ndarray:
         """d(residual at the clamped node)/d(free dofs) at ``q``: (6, n_free).
@@ -222,8 +342,8 @@ class Assembler:
         """
         self._check(q=q)
         res = (loads or Loads()).resolved(self.beam)
-        el = self._el_static(q[self.element_dofs].T, self._element_data(q, res))
-        return self._root_rows(_blocks(el[1], self.beam.n_elements, self.nd))
+        el, _ = self._evaluate("static", q, None, None, res)
+        return self._root_rows(self._dense_blocks("static", 1, el[1]))
 
     def clamped_mass_rows(self, q: np.ndarray) -> np.ndarray:
         """d(residual at the clamped node)/d(free accelerations) at ``q`` (at rest): (6, n_free).
@@ -231,9 +351,10 @@ class Assembler:
         The inertia part of the linearised reaction: the consistent mass coupling of the
         elements at the clamp (the lumped masses at the clamped node act on it alone).
         """
+        self._check(q=q)
         zero = np.zeros(self.beam.n_dof)
-        el, _ = self._evaluate_dynamic(q, zero, zero, Loads().resolved(self.beam))
-        return self._root_rows(_blocks(el[3], self.beam.n_elements, self.nd))
+        el, _ = self._evaluate("dynamic", q, zero, zero, Loads().resolved(self.beam))
+        return self._root_rows(self._dense_blocks("dynamic", 3, el[3]))
 
     def _root_rows(self, blocks) -> np.ndarray:
         root = 6 * self.beam.clamped_node + np.arange(6)
@@ -253,14 +374,15 @@ class Assembler:
         is the moment itself). In motion, with the rates ``qd`` and ``qdd``, the residual
         includes the inertia forces of the elements at the clamp.
         """
+        self._check(q=q)
         res = (loads or Loads()).resolved(self.beam)
         if qd is None and qdd is None:
-            el = self._el_static(q[self.element_dofs].T, self._element_data(q, res))
-            nd = self._nd_static(q.reshape(-1, 6).T, self._node_data(res))
+            el, nd = self._evaluate("static_residual", q, None, None, res)
         else:
             zero = np.zeros(self.beam.n_dof)
-            el, nd = self._evaluate_dynamic(q, zero if qd is None else qd,
-                                            zero if qdd is None else qdd, res)
+            qd, qdd = zero if qd is None else qd, zero if qdd is None else qdd
+            self._check(qd=qd, qdd=qdd)
+            el, nd = self._evaluate("dynamic_residual", q, qd, qdd, res)
         r = self._full_vector(el[0], nd[0], res)
         root = 6 * self.beam.clamped_node
         return r[root:root + 3].copy(), r[root + 3:root + 6].copy()

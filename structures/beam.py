@@ -221,11 +221,13 @@ class Beam:
         """The node farthest from the clamped node along the reference line."""
         return int(np.argmax(np.linalg.norm(self.nodes - self.nodes[self.clamped_node], axis=1)))
 
-    @property
+    @functools.cached_property
     def free_dofs(self) -> np.ndarray:
-        """Indices of the unconstrained degrees of freedom."""
+        """Indices of the unconstrained degrees of freedom (read-only)."""
         fixed = 6 * self.clamped_node + np.arange(6)
-        return np.setdiff1d(np.arange(self.n_dof), fixed)
+        free = np.setdiff1d(np.arange(self.n_dof), fixed)
+        free.flags.writeable = False
+        return free
 
     @functools.cached_property
     def frames(self) -> np.ndarray:

@@ -187,3 +187,69 @@ def test_clamped_mass_rows_are_the_inertia_of_the_reaction():
     assert 0 < np.abs(rows).max() < beam.total_mass
     assert rows[2, 2] == pytest.approx(0.5 * 0.125 / 15, rel=1e-9)
     assert rows[2, 6 + 2] == pytest.approx(-0.5 * 0.125 / 30, rel=1e-9)
+
+
+# ------------------------------------------------------------------ residual-only evaluations
+@pytest.mark.parametrize("element_nodes", [2, 3])
+def test_residual_only_evaluations_equal_the_tangent_ones(element_nodes):
+    """The residual-only functions (a Newton iteration's convergence check, reactions, load
+    scales) are built from the same expressions as the tangent ones: the same residual bit for
+    bit; their inertia force is ``M qdd`` to round-off. Every kind of load, a deformed state
+    with rates (and one past pi, where elements unwrap their CRVs)."""
+    beam = general_beam(element_nodes)
+    asm = st.assembler(beam)
+    rng = np.random.default_rng(500 + element_nodes)
+    loads = load_cases(beam, rng)["all loads, dead forces included"]
+    loads = loads + st.Loads(generalized=rng.standard_normal(beam.n_dof))
+    for psi_norm in ((0.2, 0.9), (2.9, 3.1)):
+        q = random_state(beam, rng, psi_norm=psi_norm)
+        qd = random_state(beam, rng, u_scale=2.0, psi_norm=(1.0, 3.0))
+        qdd = random_state(beam, rng, u_scale=20.0, psi_norm=(10.0, 30.0))
+        full = asm.dynamic(q, qd, qdd, loads)
+        r, inertia = asm.dynamic_residual(q, qd, qdd, loads)
+        np.testing.assert_array_equal(r, full.r)
+        np.testing.assert_allclose(inertia, full.M @ qdd[asm.free], rtol=0,
+                                   atol=1e-14 * np.abs(full.M @ qdd[asm.free]).max())
+        np.testing.assert_array_equal(asm.static(q, loads, tangent=False).r, asm.static(q, loads).r)
+    assert np.any(asm.wraps(q) != 0)
+
+
+def test_assembled_matrices_own_their_structure():
+    """K, C, M come out with their own index arrays: changing one in place (scipy's
+    ``eliminate_zeros``, ``sort_indices``) leaves the next evaluations as they were."""
+    beam = general_beam(2)
+    asm = st.assembler(beam)
+    rng = np.random.default_rng(11)
+    q, qd, qdd = (random_state(beam, rng) for _ in range(3))
+    before = asm.dynamic(q, qd, qdd, None)
+    changed = asm.dynamic(q, qd, qdd, None)
+    changed.M.data[:] = 0.0
+    changed.M.eliminate_zeros()
+    changed.K.indices[:] = 0
+    after = asm.dynamic(q, qd, qdd, None)
+    for name in "KCM":
+        a, b = getattr(before, name), getattr(after, name)
+        np.testing.assert_array_equal(a.indices, b.indices)
+        np.testing.assert_array_equal(a.indptr, b.indptr)
+        np.testing.assert_array_equal(a.data, b.data)
+
+
+def test_assembler_pickles_and_serves_other_threads():
+    """The CasADi buffers an Assembler evaluates in are per thread and not pickled: a copy
+    and a worker thread give the same residual and tangent bit for bit."""
+    import pickle
+    from concurrent.futures import ThreadPoolExecutor
+
+    beam = general_beam(3)
+    asm = st.assembler(beam)
+    rng = np.random.default_rng(12)
+    q, qd, qdd = (random_state(beam, rng) for _ in range(3))
+    ref = asm.dynamic(q, qd, qdd, None)
+    copy = pickle.loads(pickle.dumps(asm))
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        threaded = pool.submit(asm.dynamic, q, qd, qdd, None).result()
+    for other in (copy.dynamic(q, qd, qdd, None), threaded):
+        np.testing.assert_array_equal(other.r, ref.r)
+        np.testing.assert_array_equal(other.K.data, ref.K.data)
+        np.testing.assert_array_equal(other.M.data, ref.M.data)
+
