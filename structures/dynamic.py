@@ -15,9 +15,11 @@ smaller values damp the highest frequencies, down to ``rho_inf = 0``. Second-ord
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import weakref
+from dataclasses import dataclass, fields
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .assembly import assembler
@@ -51,9 +53,40 @@ def _rescale_rates(q: np.ndarray, *rates: np.ndarray):
     return (qn.ravel(), *[r.ravel() for r in out])
 
 
+class _TangentMemory:
+    """The factorised iteration matrix of the last step, with the state it stepped from and the
+    state it produced (weak references): a later call from that state with that result as its
+    ``guess`` starts from it. Pickles and copies as empty."""
+
+    def __init__(self):
+        self._slot = None
+
+    def recall(self, state: BeamState, guess: BeamState | None):
+        slot = self._slot
+        if guess is None or slot is None or slot[0]() is not state or slot[1]() is not guess:
+            return None
+        return slot[2]
+
+    def keep(self, state: BeamState, result: BeamState, lu) -> None:
+        self._slot = (weakref.ref(state), weakref.ref(result), lu)
+
+    def __reduce__(self):
+        return (_TangentMemory, ())
+
+
 @dataclass(frozen=True)
 class GeneralizedAlpha:
     """Generalised-alpha integrator of a beam's nonlinear equations of motion.
+
+    Newton's method on the new accelerations, modified: the iteration matrix
+    ``S = M + gamma h c C + beta h^2 c K`` (``c = (1 - af) / (1 - am)``) is built and factorised
+    at the first iterate and kept for the next updates while each cuts the residual (infinity
+    norm) to at most ``tangent_refresh`` times the one before; an update of a kept matrix that
+    does not is taken back and redone by Newton from where it started, and while Newton's own
+    updates contract less than that (before its quadratic convergence) a matrix is built at
+    every iterate. Iterations with a kept matrix evaluate the residual alone. A later call for
+    the same step (``guess``) starts from the matrix of the earlier one. The answer meets the
+    same tolerance either way.
 
     Parameters
     ----------
@@ -64,6 +97,8 @@ class GeneralizedAlpha:
         inertia forces (N), plus a round-off floor of 1e-14 times the largest axial stiffness.
     max_iter : Newton iterations per step.
     damping : optional (n_free, n_free) structural damping matrix (N s/m), added as ``D qd``.
+    tangent_refresh : in [0, 1): the contraction of the residual per update that keeps the
+        iteration matrix (see above); 0 builds it at every iterate (Newton's method).
     """
 
     beam: Beam
@@ -72,12 +107,16 @@ class GeneralizedAlpha:
     rtol: float = 1e-9
     max_iter: int = 25
     damping: object = None
+    tangent_refresh: float = 0.1
 
     def __post_init__(self):
         if not (np.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"dt must be positive, got {self.dt}")
         if not 0.0 <= self.rho_inf <= 1.0:
             raise ValueError(f"rho_inf must be in [0, 1], got {self.rho_inf}")
+        if not 0.0 <= self.tangent_refresh < 1.0:
+            raise ValueError(f"tangent_refresh must be in [0, 1), got {self.tangent_refresh}")
+        object.__setattr__(self, "_memory", _TangentMemory())
 
     @property
     def coefficients(self) -> tuple[float, float, float, float]:
@@ -94,6 +133,24 @@ class GeneralizedAlpha:
             return a.r, a.K, a.C, a.M
         free = self.beam.free_dofs
         return a.r + self.damping @ qd[free], a.K, a.C + self.damping, a.M
+
+    def _linearised(self, q, qd, qdd, loads, c_damping: float, c_stiffness: float):
+        """Residual, inertia force ``M qdd`` (n_free,) and the factorised iteration matrix."""
+        r, K, C, M = self._residual(q, qd, qdd, loads)
+        if self.damping is None:
+            # K, C and M share one structure: the sum of sparse matrices, entry by entry
+            S = sp.csr_matrix(((M.data + c_damping * C.data) + c_stiffness * K.data, M.indices.copy(),
+                               M.indptr.copy()), shape=M.shape)
+            S.eliminate_zeros()
+        else:
+            S = M + c_damping * C + c_stiffness * K
+        return r, M @ qdd[self.beam.free_dofs], spla.splu(S.tocsc())
+
+    def _residual_only(self, q, qd, qdd, loads):
+        r, inertia = assembler(self.beam).dynamic_residual(q, qd, qdd, loads)
+        if self.damping is not None:
+            r = r + self.damping @ qd[self.beam.free_dofs]
+        return r, inertia
 
     def initial(self, state: BeamState, loads: Loads | None = None, time: float = 0.0) -> BeamState:
         """The state with accelerations consistent with its loads (``M qdd = -r(q, qd, 0)``)."""
@@ -115,7 +172,9 @@ class GeneralizedAlpha:
         Pure: ``state`` is not changed, so a coupled code may call it again from the same state
         with updated loads (sub-iterations of a strong coupling). ``guess``, the result of such an
         earlier call for the same step, starts Newton from its accelerations instead of those of
-        ``state`` (fewer iterations when the loads changed little).
+        ``state`` (fewer iterations when the loads changed little), and, if it was the last
+        call from ``state``, with its iteration matrix. The answer depends only on the arguments
+        (and on which earlier call made ``guess``), so a resumed run repeats its history.
         """
         am, af, gamma, beta = self.coefficients
         h = self.dt
@@ -136,24 +195,85 @@ class GeneralizedAlpha:
         history = []
         # force scales: the applied loads and the inertia forces (which balance the elastic ones
         # in a free vibration); the floor is the round-off of the internal forces
-        load_scale = 0.0 if loads is None else float(np.abs(assembler(self.beam).static(
-            np.zeros(self.beam.n_dof), loads, tangent=False).r).max())
+        load_scale = _load_scale(self.beam, loads)
         floor = 1e-14 * float(np.abs(self.beam.stiffness[:, :3, :3]).max())
-        for _ in range(self.max_iter):
-            q1, v1, a1 = kinematics(x)
-            r, K, C, M = self._residual(q1, v1, x, loads)
+        weights = (gamma * h * c, beta * h * h * c)
+
+        def converged(r, inertia) -> bool:
             norm = float(np.abs(r).max())
             history.append(norm)
-            scale = max(load_scale, float(np.abs(M @ x[free]).max()))
-            if norm <= self.rtol * scale + floor:
-                q1, v1, x, a1 = _rescale_rates(q1, v1, x, a1)
-                return BeamState(self.beam, q1, v1, x, loads=loads, time=state.time + h, accel=a1,
-                                 residual_history=tuple(history))
-            S = M + (gamma * h * c) * C + (beta * h * h * c) * K
-            dx = spla.splu(S.tocsc()).solve(-r)
+            return norm <= self.rtol * max(load_scale, float(np.abs(inertia).max())) + floor
+
+        newton = self.tangent_refresh == 0
+        lu = None if newton else self._memory.recall(state, guess)
+        kept = lu is not None       # the last update's matrix was not built where it started
+        previous = None             # (x, norm) of the iterate the last update started from
+        start = x
+        for _ in range(self.max_iter):
+            q1, v1, a1 = kinematics(x)
+            if lu is None or newton:
+                r, inertia, lu = self._linearised(q1, v1, x, loads, *weights)
+                built = True
+            else:
+                r, inertia = self._residual_only(q1, v1, x, loads)
+                built = False
+            if converged(r, inertia):
+                return self._result(state, loads, lu, q1, v1, x, a1, history)
+            norm = history[-1]
+            if not np.isfinite(norm):
+                break
+            if not built and previous is not None and norm > self.tangent_refresh * previous[1]:
+                # the last update contracted too little. A kept matrix's: take it back and
+                # redo it by Newton from where it started. Newton's own (not yet quadratic):
+                # build the matrix here. (A point's residual is the same bit for bit whichever
+                # function evaluates it.)
+                if kept:
+                    x, norm = previous
+                    q1, v1, _ = kinematics(x)
+                r, inertia, lu = self._linearised(q1, v1, x, loads, *weights)
+                built = True
+            kept = not built
+            previous = (x, norm)
             x = x.copy()
-            x[free] += dx
+            x[free] += lu.solve(-r)
+
+        # the iteration failed (Newton's too, from some states of a beam stiff in extension,
+        # where an update overshoots and the next one more): again from the start, by Newton
+        # with each update halved until it lowers the residual
+        x = start
+        for _ in range(self.max_iter):
+            q1, v1, a1 = kinematics(x)
+            r, inertia, lu = self._linearised(q1, v1, x, loads, *weights)
+            if converged(r, inertia):
+                return self._result(state, loads, lu, q1, v1, x, a1, history)
+            norm, dx, t = history[-1], lu.solve(-r), 1.0
+            for _ in range(12):
+                trial = x.copy()
+                trial[free] += t * dx
+                q1, v1, _ = kinematics(trial)
+                if float(np.abs(self._residual_only(q1, v1, trial, loads)[0]).max()) < norm:
+                    break
+                t *= 0.5
+            x = trial
         raise ConvergenceError(f"generalised-alpha step at t = {state.time + h:.6g} s did not converge", history)
+
+    def _result(self, state, loads, lu, q1, v1, x, a1, history) -> BeamState:
+        q1, v1, x, a1 = _rescale_rates(q1, v1, x, a1)
+        result = BeamState(self.beam, q1, v1, x, loads=loads, time=state.time + self.dt, accel=a1,
+                           residual_history=tuple(history))
+        self._memory.keep(state, result, lu)
+        return result
+
+
+def _load_scale(beam: Beam, loads: Loads | None) -> float:
+    """Largest applied generalised force at the undeformed state (N, N m): the residual there,
+    from the loads' generalised forces alone when they are all there is."""
+    if loads is None:
+        return 0.0
+    others = (getattr(loads, f.name) for f in fields(loads) if f.name != "generalized")
+    if all(v is None for v in others):
+        return 0.0 if loads.generalized is None else float(np.abs(loads.generalized[beam.free_dofs]).max())
+    return float(np.abs(assembler(beam).static(np.zeros(beam.n_dof), loads, tangent=False).r).max())
 
 
 def mechanical_energy(state: BeamState) -> tuple[float, float]:

@@ -99,3 +99,122 @@ def test_step_from_a_guess_converges_to_the_same_state_in_fewer_iterations():
     np.testing.assert_allclose(warm.q, cold.q, rtol=0, atol=1e-10 * np.abs(cold.q).max())
     with pytest.raises(ValueError, match="guess must be a result of this step"):
         integ.step(first, loads, guess=first)
+
+
+# ------------------------------------------------------------------ modified Newton
+def _count_builds(integ, monkeypatch):
+    """Patch ``integ``'s class to count the iteration matrices it builds."""
+    builds = []
+    original = st.GeneralizedAlpha._linearised
+
+    def counted(self, *args):
+        builds.append(1)
+        return original(self, *args)
+
+    monkeypatch.setattr(st.GeneralizedAlpha, "_linearised", counted)
+    return builds
+
+
+def test_modified_newton_meets_the_tolerance_of_newton(pazy, monkeypatch):
+    """A nonlinear forced run (a 3 N tip force switched on at t = 0 under a harmonic follower
+    moment: 10 % of the span at the peak) with the iteration matrix kept while it contracts the
+    residual 10 times per iteration, against Newton's method (``tangent_refresh=0``): the same
+    history to the Newton tolerance (rtol 1e-9 of the loads: 1e-8 of the motion), with fewer
+    matrices built and factorised."""
+    beam, f1 = pazy
+    dt = 1.0 / f1 / 40
+    runs = {}
+    for refresh in (0.1, 0.0):
+        integ = st.GeneralizedAlpha(beam, dt=dt, rho_inf=0.9, tangent_refresh=refresh)
+        builds = _count_builds(integ, monkeypatch)
+        s = integ.initial(st.BeamState.undeformed(beam))
+        tips, evaluations = [], 0
+        for n in range(60):
+            moment = 0.3 * np.sin(2 * np.pi * f1 * (n + 1) * dt)
+            loads = st.Loads.at_node(beam, beam.tip_node, force=[0, 0, 3.0]) + st.Loads.at_node(
+                beam, beam.tip_node, moment=[0, moment, 0], follower=True)
+            s = integ.step(s, loads)
+            tips.append(s.tip_displacement)
+            evaluations += len(s.residual_history)
+        runs[refresh] = np.array(tips), len(builds), evaluations
+    (modified, builds_modified, _), (newton, builds_newton, evaluations_newton) = runs[0.1], runs[0.0]
+    assert np.abs(newton[:, 2]).max() > 0.09 * beam.nodes[beam.tip_node, 1]
+    np.testing.assert_allclose(modified, newton, rtol=0, atol=1e-8 * np.abs(newton).max())
+    assert builds_newton == evaluations_newton      # Newton: a matrix at every iterate
+    assert builds_modified < 0.6 * builds_newton
+
+
+def test_iteration_matrix_is_reused_only_from_a_guess(pazy, monkeypatch):
+    """A call with ``guess`` (a strong coupling's later pass) starts from the matrix of the call
+    that made the guess and builds none when it keeps contracting; a call without one is a pure
+    function of its arguments, bit for bit."""
+    beam, f1 = pazy
+    integ = st.GeneralizedAlpha(beam, dt=1.0 / f1 / 40)
+    builds = _count_builds(integ, monkeypatch)
+    s0 = integ.initial(st.BeamState(beam, st.solve_static(beam, tip_force=[0, 0, 2.0]).q))
+    loads = st.Loads.at_node(beam, beam.tip_node, force=[0, 0, 2.5])
+    first = integ.step(s0, loads)
+    assert len(builds) >= 1
+    builds.clear()
+    again = loads.scaled(1.001)
+    warm = integ.step(s0, again, guess=first)
+    assert len(builds) == 0 and len(warm.residual_history) >= 2
+    cold = integ.step(s0, again)
+    np.testing.assert_allclose(warm.q, cold.q, rtol=0, atol=1e-10 * np.abs(cold.q).max())
+    repeat = integ.step(s0, again)
+    np.testing.assert_array_equal(repeat.q, cold.q)
+    np.testing.assert_array_equal(repeat.qdd, cold.qdd)
+    # a guess from another call (not the last one from s0) starts with a new matrix
+    builds.clear()
+    integ.step(s0, again, guess=first)
+    assert len(builds) >= 1
+
+
+def test_load_scale_from_the_generalised_forces_is_the_residual_at_rest(pazy):
+    """Loads of generalised forces alone (the coupled run's) give their tolerance scale without
+    an assembly: the same number as the residual of the undeformed beam under them; others
+    (gravity added) take the residual."""
+    from structures.dynamic import _load_scale
+
+    beam, _ = pazy
+    rng = np.random.default_rng(8)
+    zero = np.zeros(beam.n_dof)
+    for loads in (st.Loads(generalized=rng.standard_normal(beam.n_dof)),
+                  st.Loads(generalized=rng.standard_normal(beam.n_dof), gravity=[0, 0, -9.81])):
+        residual = st.assembler(beam).static(zero, loads, tangent=False).r
+        assert _load_scale(beam, loads) == float(np.abs(residual).max())
+    assert _load_scale(beam, None) == 0.0 and _load_scale(beam, st.Loads()) == 0.0
+
+
+def test_integrator_pickles_without_its_matrix():
+    import pickle
+
+    beam = st.pazy_beam()
+    integ = st.GeneralizedAlpha(beam, dt=1e-3)
+    s0 = integ.initial(st.BeamState.undeformed(beam))
+    first = integ.step(s0, st.Loads.at_node(beam, beam.tip_node, force=[0, 0, 1.0]))
+    copy = pickle.loads(pickle.dumps(integ))
+    assert (copy.dt, copy.rho_inf, copy.tangent_refresh) == (integ.dt, integ.rho_inf, integ.tangent_refresh)
+    assert copy._memory.recall(s0, first) is None and integ._memory.recall(s0, first) is not None
+    with pytest.raises(ValueError, match="tangent_refresh must be in"):
+        st.GeneralizedAlpha(beam, dt=1e-3, tangent_refresh=1.0)
+
+
+def test_a_step_newton_cannot_take_converges_by_line_search():
+    """Released at rho_inf = 1 from the static shape under 2.6 N to vibrate under 2 N (the axial
+    modes undamped, 20 steps per period), the second step's Newton iterations overshoot and
+    diverge (25 iterations without converging, the bare method's ConvergenceError); the step
+    starts again with each update halved until it lowers the residual, and converges: the
+    residual at the answer is within the tolerance."""
+    beam = st.pazy_beam(skin=True)
+    eq = st.solve_static(beam, tip_force=[0, 0, 2.0])
+    f1 = st.modes(beam, eq, 1).frequencies_hz[0]
+    start = st.solve_static(beam, tip_force=[0, 0, 2.6], initial=eq)
+    loads = st.Loads.at_node(beam, beam.tip_node, force=[0, 0, 2.0])
+    integ = st.GeneralizedAlpha(beam, dt=1 / f1 / 20, rho_inf=1.0, tangent_refresh=0.0)
+    s = integ.step(integ.initial(st.BeamState(beam, start.q, loads=loads), loads), loads)
+    new = integ.step(s, loads)
+    assert len(new.residual_history) > integ.max_iter      # the first attempt used them all
+    r, inertia = st.assembler(beam).dynamic_residual(new.q, new.qd, new.qdd, loads)
+    tol = integ.rtol * max(2.0, np.abs(inertia).max()) + 1e-14 * np.abs(beam.stiffness[:, :3, :3]).max()
+    assert np.abs(r).max() <= tol
