@@ -13,6 +13,7 @@ vertices by the transpose of the (linear) ring construction.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +22,7 @@ import scipy.sparse as sp
 import structures as st
 from structures._rotation import crv_to_matrix, matrix_to_crv
 from structures.beam import _shape_functions
-from structures.kinematics import rotated_jacobian, rotated_work_hessian
+from structures.kinematics import rotated_work_hessian, rotation_derivative
 
 __all__ = ["StripMap"]
 
@@ -77,6 +78,10 @@ class StripMap:
         """Per station: element node CRVs unwrapped (n_st, k, 3), their wrap Jacobians
         (n_st, k, 3, 3), and the interpolated CRV (n_st, 3)."""
         psi = state.psi[self.beam.elements[self.elements]]
+        if np.abs(psi).max(initial=0.0) < np.pi / (2 * np.sqrt(3)):
+            # every |psi| < pi / 2: no node's CRV is unwrapped (see below)
+            jac = np.broadcast_to(np.eye(3), psi.shape + (3,))
+            return psi, jac, np.einsum("sk,skd->sd", self.weights, psi)
         norm = np.linalg.norm(psi, axis=2, keepdims=True)
         unit = np.divide(psi, norm, out=np.zeros_like(psi), where=norm > 1e-12)
         turns = np.array([-1.0, 0.0, 1.0])
@@ -108,40 +113,63 @@ class StripMap:
         points, frames = self.stations(state)
         return points[None] + np.einsum("sab,isb->isa", frames, self.offsets_B)
 
-    @property
+    @functools.cached_property
     def arms0(self) -> np.ndarray:
-        """(n_chord+1, n_span+1, 3) vertex offsets from the station points in G, undeformed."""
-        return np.einsum("sab,isb->isa", self.frames0, self.offsets_B)
+        """(n_chord+1, n_span+1, 3) vertex offsets from the station points in G, undeformed
+        (read-only)."""
+        arms = np.einsum("sab,isb->isa", self.frames0, self.offsets_B)
+        arms.flags.writeable = False
+        return arms
+
+    @functools.cached_property
+    def _jacobian_structure(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """CSR ``(indices, indptr)`` of :meth:`jacobian` and the order that takes its values,
+        laid out as (n_chord+1, n_span+1, k, 3, 4), into CSR order.
+
+        Entry ``[i, s, n, a]`` of the values is row ``a`` of vertex ``(i, s)`` against the
+        ``n``-th node of its station's element: the displacement column ``a`` (the shape
+        function's weight), then the three CRV columns.
+        """
+        n_c, n_s = self.offsets_B.shape[:2]
+        conn = self.beam.elements[self.elements]  # (n_s, k)
+        k = conn.shape[1]
+        vertex = np.arange(n_c * n_s).reshape(n_c, n_s)
+        rows = np.broadcast_to(3 * vertex[:, :, None, None, None] + np.arange(3)[:, None], (n_c, n_s, k, 3, 4))
+        node = 6 * conn[None, :, :, None, None]
+        cols = np.concatenate([np.broadcast_to(node + np.arange(3)[:, None], (1, n_s, k, 3, 1)),
+                               np.broadcast_to(node + 3 + np.arange(3), (1, n_s, k, 3, 3))], axis=4)
+        cols = np.broadcast_to(cols, rows.shape)
+        template = sp.csr_matrix((np.arange(1.0, rows.size + 1), (rows.ravel(), cols.ravel())),
+                                 shape=(3 * n_c * n_s, self.beam.n_dof))
+        if template.nnz != rows.size:
+            raise ValueError("a station's element lists a node twice")
+        out = template.indices, template.indptr, template.data.astype(int) - 1
+        for a in out:
+            a.flags.writeable = False
+        return out
 
     def jacobian(self, state: st.BeamState | None) -> sp.csr_matrix:
         """d(vertices)/d(q) at ``state``: sparse (3 (n_chord+1)(n_span+1), n_dof).
 
         Rows in the order of ``vertices(state).ravel()``; columns the beam's full dof vector.
-        Vertex velocities are the same matrix times the dof rates.
+        Vertex velocities are the same matrix times the dof rates. The rotation's derivative
+        is taken once per station (with the CRV interpolation and unwrapping folded in) and
+        applied to every vertex of its strip.
         """
         state = state if state is not None else st.BeamState.undeformed(self.beam)
-        chi, wrap_jac, psi_s = self._station_crvs(state)
+        _, wrap_jac, psi_s = self._station_crvs(state)
         n_c, n_s = self.offsets_B.shape[:2]
-        conn = self.beam.elements[self.elements]
-        arms = self.arms0.reshape(-1, 3)  # (n_c * n_s, 3), i-major
-        station = np.tile(np.arange(n_s), n_c)
-        rot_jac = rotated_jacobian(psi_s[station], arms)  # (n_v, 3, 3)
-        rows, cols, vals = [], [], []
-        vrow = 3 * np.arange(n_c * n_s)
-        for k in range(conn.shape[1]):
-            w = self.weights[station, k]
-            node = conn[station, k]
-            for a in range(3):
-                rows.append(vrow + a)
-                cols.append(6 * node + a)
-                vals.append(w)
-            block = np.einsum("vab,vbc->vac", rot_jac, wrap_jac[station, k]) * w[:, None, None]
-            for a in range(3):
-                for b in range(3):
-                    rows.append(vrow + a)
-                    cols.append(6 * node + 3 + b)
-                    vals.append(block[:, a, b])
-        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+        k = self.weights.shape[1]
+        # d(E(psi_s) arm)/d(chi_n) = dE/dpsi . arm  times  w_n dchi_n/dpsi_n, per station and node
+        per_node = np.einsum("sabd,sndc->snabc", rotation_derivative(psi_s),
+                             wrap_jac * self.weights[:, :, None, None])
+        # applied to each strip's arms at once: (n_s, n_c, 3) @ (n_s, 3, k 3 3)
+        rotated = self.arms0.transpose(1, 0, 2) @ per_node.transpose(0, 3, 1, 2, 4).reshape(n_s, 3, 9 * k)
+        values = np.empty((n_c, n_s, k, 3, 4))
+        values[..., 0] = self.weights[None, :, :, None]
+        values[..., 1:] = rotated.reshape(n_s, n_c, k, 3, 3).transpose(1, 0, 2, 3, 4)
+        indices, indptr, order = self._jacobian_structure
+        return sp.csr_matrix((values.ravel()[order], indices.copy(), indptr.copy()),
                              shape=(3 * n_c * n_s, self.beam.n_dof))
 
     # ------------------------------------------------------------------ loads

@@ -253,3 +253,24 @@ def test_assembler_pickles_and_serves_other_threads():
         np.testing.assert_array_equal(other.K.data, ref.K.data)
         np.testing.assert_array_equal(other.M.data, ref.M.data)
 
+
+def test_rotation_derivative_against_finite_differences():
+    """``dE/dpsi`` per rotation (what the strip Jacobian applies to a strip's vertices) against
+    central differences of the rotation matrix, and contracted with a vector it is
+    ``rotated_jacobian``. Rotations from near zero (the Taylor branch) to near pi."""
+    from structures._rotation import crv_to_matrix
+    from structures.kinematics import rotated_jacobian, rotation_derivative
+
+    rng = np.random.default_rng(21)
+    directions = rng.standard_normal((6, 3))
+    angles = np.array([1e-3, 0.05, 0.5, 1.5, 2.5, 3.1])
+    psi = directions / np.linalg.norm(directions, axis=1, keepdims=True) * angles[:, None]
+    D = rotation_derivative(psi)
+    h = 1e-6
+    for c in range(3):
+        step = np.zeros(3)
+        step[c] = h
+        fd = (crv_to_matrix(psi + step) - crv_to_matrix(psi - step)) / (2 * h)
+        np.testing.assert_allclose(D[..., c], fd, rtol=0, atol=1e-9)
+    a = rng.standard_normal((6, 3))
+    np.testing.assert_allclose(np.einsum("nabc,nb->nac", D, a), rotated_jacobian(psi, a), rtol=0, atol=1e-14)

@@ -115,6 +115,56 @@ def test_strip_jacobian_and_load_stiffness_against_finite_differences():
     np.testing.assert_allclose(Kl[np.ix_(free, free)], K_fd, atol=1e-6 * np.abs(Kl).max())
 
 
+@pytest.mark.parametrize("element_nodes, psi_scale", [(2, 0.3), (3, 0.3), (3, 2.5)])
+def test_strip_jacobian_equals_the_per_vertex_construction(element_nodes, psi_scale):
+    """The strip Jacobian takes the rotation's derivative once per station and applies it to the
+    strip's vertices: the same matrix (structure exactly, values to round-off) as the
+    derivative of every vertex's rotated arm (``structures.kinematics.rotated_jacobian``)
+    through the CRV interpolation and unwrapping, and as central differences of the vertices.
+    Random states, small rotations and rotations near pi (elements unwrap their CRVs)."""
+    from structures.kinematics import rotated_jacobian
+
+    wing = stability.cases.pazy(skin=True, n_chord=4, n_span=17, element_nodes=element_nodes)
+    beam = wing.beam
+    strips = stability.StripMap.build(beam, wing.span_fractions(), wing.chord, wing.elastic_axis,
+                                      wing.chord_fractions(), np.radians(wing.twist_deg))
+    rng = np.random.default_rng(element_nodes)
+    q = np.zeros(beam.n_dof)
+    q[beam.free_dofs] = 0.01 * rng.standard_normal(beam.free_dofs.size)
+    psi = rng.standard_normal((beam.n_nodes, 3))
+    q.reshape(-1, 6)[1:, 3:] = (psi_scale * psi / np.linalg.norm(psi, axis=1, keepdims=True))[1:]
+    state = st.BeamState(beam, q)
+    J = strips.jacobian(state)
+
+    _, wrap_jac, psi_s = strips._station_crvs(state)
+    n_c, n_s = strips.offsets_B.shape[:2]
+    conn = beam.elements[strips.elements]
+    station = np.tile(np.arange(n_s), n_c)
+    rot = rotated_jacobian(psi_s[station], strips.arms0.reshape(-1, 3))
+    ref = np.zeros((3 * n_c * n_s, beam.n_dof))
+    vertex_rows = 3 * np.arange(n_c * n_s)[:, None] + np.arange(3)
+    for k in range(conn.shape[1]):
+        w, node = strips.weights[station, k], conn[station, k]
+        for a in range(3):
+            ref[vertex_rows[:, a], 6 * node + a] += w
+        block = np.einsum("vab,vbc->vac", rot, wrap_jac[station, k]) * w[:, None, None]
+        for b in range(3):
+            ref[vertex_rows, (6 * node + 3 + b)[:, None]] += block[:, :, b]
+    if psi_scale > 2:
+        assert np.any(np.abs(wrap_jac - np.eye(3)) > 0.1)
+    np.testing.assert_allclose(J.toarray(), ref, rtol=0, atol=1e-14 * np.abs(ref).max())
+    assert J.nnz == n_c * n_s * conn.shape[1] * 12
+
+    h = 1e-6
+    free = beam.free_dofs[::7]
+    for d in free:
+        qp, qm = q.copy(), q.copy()
+        qp[d] += h
+        qm[d] -= h
+        fd = (strips.vertices(st.BeamState(beam, qp)) - strips.vertices(st.BeamState(beam, qm))).ravel() / (2 * h)
+        np.testing.assert_allclose(J[:, d].toarray().ravel(), fd, rtol=0, atol=1e-7 * np.abs(ref).max())
+
+
 def test_root_reaction_balances_aero_and_gravity():
     wing = stability.cases.pazy(skin=True, n_span=30)
     eq = stability.static_equilibrium(wing, velocity=30.0, alpha_deg=5.0, gravity=True)
