@@ -134,10 +134,10 @@ class _Workspace:
                 buffer.set_arg(i, memoryview(a))
             for i, a in enumerate(outs):
                 buffer.set_res(i, memoryview(a))
-            self._bound[name] = (buffer, call, outs)
+            self._bound[name] = (buffer, call, outs, mapped)
 
     def __call__(self, name: str) -> tuple[np.ndarray, ...]:
-        buffer, call, outs = self._bound[name]
+        buffer, call, outs, _ = self._bound[name]
         call()
         if buffer.ret() != 0:
             raise RuntimeError(f"evaluation of the {name} beam function failed (code {buffer.ret()})")
