@@ -301,7 +301,7 @@ class UnsteadyState:
             wake_gamma = gamma[kutta]
             for k, shape in enumerate(shapes):
                 self._wake_gamma[k].assign(wake_gamma[offsets[k]:offsets[k + 1]].reshape(shape))
-            self._fill_segments(shed_in_wake=False)
+            self._fill_segments(shed_in_wake=False, exact=True)
             far = wp.zeros(lat.n_panels, dtype=wp.vec3d, device=dev)
             exact = wp.zeros(lat.n_panels, dtype=wp.vec3d, device=dev)
             self._add_induced(far, points, [self._far.segments])
@@ -543,21 +543,23 @@ class UnsteadyState:
         for dst, r in zip(self._rings, lattice.rings):
             dst.assign(np.ascontiguousarray(r, dtype=np.float64))
 
-    def _fill_segments(self, shed_in_wake: bool):
+    def _fill_segments(self, shed_in_wake: bool, exact: bool = False):
         """Segments of the current bound rings and wake.
 
         With ``shed_in_wake`` the first wake row closes the bound trailing edge (the
         state after a step); without it the wake's first segment carries its full
         circulation and the bound grid is left open (the wake seen while the new bound
-        circulation is unknown).
+        circulation is unknown).  With a far wake the exact wake's segments are filled only
+        where they are used: a free wake's convection, or ``exact``.
         """
         shed = [g[0] for g in self._wake_gamma]
         upstream = shed if shed_in_wake else self._zeros
         if shed_in_wake:
             _forces.fill_segments(self._bound, self._rings, self._gamma, self._zeros, shed,
                                   self._on_plane, self.device)
-        _forces.fill_segments(self._wake_set, self._wake, self._wake_gamma, upstream, self._zeros,
-                              self._on_plane, self.device)
+        if self._far is None or self.flow.free_wake or exact:
+            _forces.fill_segments(self._wake_set, self._wake, self._wake_gamma, upstream,
+                                  self._zeros, self._on_plane, self.device)
         if self._far is not None:
             self._far.fill(self._wake, self._wake_gamma, upstream, self._zeros, self._on_plane)
 
