@@ -94,9 +94,10 @@ class SteadyCache:
     """The LU factors of the last steady influence system, kept for the next, nearby solve.
 
     In a coupled iteration the lattice moves a little from one solve to the next. Given the
-    cache, :func:`solve_steady` solves the new system by GMRES preconditioned with the previous
-    factors (a few matrix products, to a relative residual of ``rtol``) instead of factoring it
-    anew, and factors it only when GMRES does not get there in ``max_iter`` iterations (the
+    cache, :func:`solve_steady` solves the new system on the previous factors (a few matrix
+    products, to a relative residual of ``rtol``) instead of factoring it anew: iterative
+    refinement while each sweep cuts the residual tenfold, then GMRES preconditioned with the
+    factors; it factors only when GMRES does not get there in ``max_iter`` iterations (the
     lattice moved too much, or its size changed). A fresh cache factors on first use.
     """
 
@@ -110,15 +111,30 @@ class SteadyCache:
     def solve(self, matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         if self.lu is not None and self.lu[0].shape == matrix.shape:
             lu = self.lu
+            scale = max(np.linalg.norm(rhs), np.finfo(float).tiny)
+            # iterative refinement on the old factors: each sweep a product and a solve, and
+            # the residual shrinks by the factors' distance from the matrix (1e-3 or less
+            # between the steps of a run); GMRES where it does not shrink fast
+            x = scipy.linalg.lu_solve(lu, rhs)
+            residual = rhs - matrix @ x
+            size = np.linalg.norm(residual)
+            for sweep in range(self.max_iter):
+                if size <= self.rtol * scale:
+                    self.iterations += sweep
+                    return x
+                x = x + scipy.linalg.lu_solve(lu, residual)
+                residual = rhs - matrix @ x
+                size, last = np.linalg.norm(residual), size
+                if size > 0.1 * last:
+                    break
             precond = scipy.sparse.linalg.LinearOperator(
                 matrix.shape, matvec=lambda r: scipy.linalg.lu_solve(lu, r), dtype=np.float64)
             count = [0]
             x, info = scipy.sparse.linalg.gmres(
-                matrix, rhs, x0=scipy.linalg.lu_solve(lu, rhs), M=precond, rtol=self.rtol,
-                atol=0.0, restart=self.max_iter, maxiter=1,
-                callback=lambda _: count.__setitem__(0, count[0] + 1), callback_type="pr_norm")
+                matrix, rhs, x0=x, M=precond, rtol=self.rtol, atol=0.0, restart=self.max_iter,
+                maxiter=1, callback=lambda _: count.__setitem__(0, count[0] + 1),
+                callback_type="pr_norm")
             self.iterations += count[0]
-            scale = max(np.linalg.norm(rhs), np.finfo(float).tiny)
             if info == 0 and np.linalg.norm(matrix @ x - rhs) <= 10 * self.rtol * scale:
                 return x
         self.lu = scipy.linalg.lu_factor(matrix, check_finite=False)

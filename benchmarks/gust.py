@@ -51,7 +51,7 @@ def _stages():
     return [(U, "convect", "aero: wake convection (free wake: wake-on-wake induction)"),
             (_device, "normalwash_into", "aero: AIC kernel"),
             (scipy.linalg, "lu_factor", "aero: host LU factor"),
-            (aerowarp.SteadyCache, "solve", "aero: GMRES from the step's first LU (later passes)"),
+            (aerowarp.SteadyCache, "solve", "aero: solve on kept LU factors (refinement, GMRES)"),
             (scipy.linalg, "lu_solve", "aero: host LU solve"),
             (U, "_add_induced", "aero: induction at the collocation points and segment midpoints"),
             (_forces, "bound_forces", "aero: force kernels + download"),

@@ -184,16 +184,17 @@ def test_cpu_lane_kernels_match_numpy(symmetry, n_points):
     normals = rng.standard_normal((n_points, 3))
     ref = numpy_ring_matrix(points, rings, symmetry, CORE)
     out = wp.zeros((n_points, lat.n_panels), dtype=wp.float64, device="cpu")
-    _device.normalwash_into(out, wp.array(points, dtype=wp.vec3d), wp.array(normals, dtype=wp.vec3d),
-                            wp.array(rings, dtype=wp.vec3d), symmetry, CORE, 0, "cpu")
+    cpu = dict(dtype=wp.vec3d, device="cpu")
+    _device.normalwash_into(out, wp.array(points, **cpu), wp.array(normals, **cpu),
+                            wp.array(rings, **cpu), symmetry, CORE, 0, "cpu")
     got = out.numpy()
     assert np.all(np.isfinite(got))
     np.testing.assert_allclose(got, np.einsum("pk,prk->pr", normals, ref), rtol=1e-11,
                                atol=1e-12 * np.abs(ref).max())
     gamma = rng.standard_normal(lat.n_panels)
     (bound,) = segment_sets(lat, gamma, None, "cpu")
-    vel = wp.array(np.ones((n_points, 3)), dtype=wp.vec3d)      # the kernel adds to it
-    _forces.add_velocity(vel, wp.array(points, dtype=wp.vec3d), [bound], lat, "cpu")
+    vel = wp.array(np.ones((n_points, 3)), **cpu)      # the kernel adds to it
+    _forces.add_velocity(vel, wp.array(points, **cpu), [bound], lat, "cpu")
     np.testing.assert_allclose(vel.numpy() - 1.0, np.einsum("prk,r->pk", ref, gamma), rtol=1e-11,
                                atol=1e-12 * np.abs(ref).max() * np.abs(gamma).max())
 
