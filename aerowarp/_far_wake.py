@@ -14,8 +14,10 @@ by about ``ratio**2`` of its own contribution (the quadrupole the merge leaves o
 of each level are closed loops, so the coarse wake is divergence free.
 
 The wake itself is not changed: its convection (free or prescribed) and its circulation stay at
-full resolution; only the wing's view of it is coarse (the barrier of a treecode: the
-wake-on-wake induction of a free wake stays exact).
+full resolution; only the wing's view of it is coarse.  The levels are set by the distance from
+the trailing edge, which suits targets on the wing only: the wake-on-wake induction of a free
+wake, whose targets lie in the wake itself, stays exact (it would need target-dependent levels,
+a treecode).
 """
 
 from __future__ import annotations
