@@ -128,10 +128,12 @@ class FarWake:
         self.n_rings = int(sum(m * n for m, n in shapes))
         self.device = device
 
-    def fill(self, wakes, wake_gammas, upstream, zeros, on_plane) -> None:
+    def fill(self, wakes, wake_gammas, upstream, zeros, on_plane, coarse: bool = True) -> None:
         """Fill :attr:`segments` from the wake grids (Warp arrays (K + 1, n + 1) vertices and (K, n)
         circulations); ``upstream`` and ``zeros`` (n,) per surface stand in for the rings ahead of
-        the first row and behind the near rows (as ``_forces.fill_segments``)."""
+        the first row and behind the near rows (as ``_forces.fill_segments``).  Without
+        ``coarse`` only the near rows are refilled: the coarse levels are those of the last fill
+        (right while the wake behind the near rows has not changed: within a step)."""
         dev = self.device
         seg = self.segments
         grids = []
@@ -143,12 +145,13 @@ class FarWake:
                                        zeros[k], on_plane[k], int(seg.offsets[g]), dev)
             grids.append(near)
             g += 1
-            for rows, cols, coarse, coarse_gamma, coarse_zeros in self._grids[k]:
-                wp.launch(kernels.coarsen_wake, dim=coarse.shape, inputs=[wake, gamma, rows, cols],
-                          outputs=[coarse, coarse_gamma], device=dev)
-                _device.grid_segments_into(seg.a, seg.b, seg.gamma, coarse, coarse_gamma,
-                                           coarse_zeros, coarse_zeros, on_plane[k],
-                                           int(seg.offsets[g]), dev)
-                grids.append(coarse)
+            for rows, cols, grid, grid_gamma, grid_zeros in self._grids[k]:
+                if coarse:
+                    wp.launch(kernels.coarsen_wake, dim=grid.shape, inputs=[wake, gamma, rows, cols],
+                              outputs=[grid, grid_gamma], device=dev)
+                    _device.grid_segments_into(seg.a, seg.b, seg.gamma, grid, grid_gamma,
+                                               grid_zeros, grid_zeros, on_plane[k],
+                                               int(seg.offsets[g]), dev)
+                grids.append(grid)
                 g += 1
         seg.grids = grids

@@ -263,6 +263,7 @@ class UnsteadyState:
         self._wake_set = _forces.SegmentSet.allocate([(k_rows, n) for _, n in lattice.shapes], dev)
         # the wake as the wing's points see it: the exact set, or its far-field agglomeration
         self._far = None
+        self._far_stale = True
         if flow.far_wake is not None:
             widths = [float(np.mean(np.linalg.norm(np.diff(te, axis=0), axis=1)))
                       for te in lattice.trailing_edges()]
@@ -301,6 +302,7 @@ class UnsteadyState:
             wake_gamma = gamma[kutta]
             for k, shape in enumerate(shapes):
                 self._wake_gamma[k].assign(wake_gamma[offsets[k]:offsets[k + 1]].reshape(shape))
+            self._far_stale = True
             self._fill_segments(shed_in_wake=False, exact=True)
             far = wp.zeros(lat.n_panels, dtype=wp.vec3d, device=dev)
             exact = wp.zeros(lat.n_panels, dtype=wp.vec3d, device=dev)
@@ -315,6 +317,7 @@ class UnsteadyState:
         wake_gamma = gamma[kutta]
         for k, shape in enumerate(shapes):
             self._wake_gamma[k].assign(wake_gamma[offsets[k]:offsets[k + 1]].reshape(shape))
+        self._far_stale = True
         return gamma
 
     # ------------------------------------------------------------------ accessors
@@ -382,6 +385,7 @@ class UnsteadyState:
                 self._wake_gamma[k].assign(np.ascontiguousarray(snapshot.wake_gamma[k],
                                                                 dtype=np.float64))
         self._gamma_history = [history[0].copy(), history[1].copy()]
+        self._far_stale = True
         self.lattice = snapshot.lattice
         self.time = float(snapshot.time)
         self.n_steps = int(snapshot.n_steps)
@@ -454,6 +458,7 @@ class UnsteadyState:
                       outputs=[self._wake_gamma_next[k]], device=dev)
         self._wake, self._wake_next = self._wake_next, self._wake
         self._wake_gamma, self._wake_gamma_next = self._wake_gamma_next, self._wake_gamma
+        self._far_stale = True
         # the factors are kept for _REFACTOR_EVERY steps: the solves in between run GMRES from
         # them (a factorisation where GMRES does not converge)
         self._lu_age += 1
@@ -561,7 +566,11 @@ class UnsteadyState:
             _forces.fill_segments(self._wake_set, self._wake, self._wake_gamma, upstream,
                                   self._zeros, self._on_plane, self.device)
         if self._far is not None:
-            self._far.fill(self._wake, self._wake_gamma, upstream, self._zeros, self._on_plane)
+            # the coarse levels change only where the wake behind the near rows does: at a
+            # convection, a restore, or a new steady wake circulation
+            self._far.fill(self._wake, self._wake_gamma, upstream, self._zeros, self._on_plane,
+                           coarse=self._far_stale)
+            self._far_stale = False
 
     def _wing_wake(self) -> _forces.SegmentSet:
         """The wake's segments as the wing's points see them (``flow.far_wake``)."""
