@@ -201,7 +201,7 @@ def normalwash_into(out: wp.array, points: wp.array, normals: wp.array, rings: w
                      device)
         return
     if block is None:
-        block = kernels.BLOCK_CUDA if str(device).startswith("cuda") else kernels.BLOCK_CPU
+        block = kernels.BLOCK_CUDA      # (a CPU without a block takes the lane kernel above)
     n_blocks = (n_span + block - 1) // block
     launch_split(kernels.normalwash_kernel(block), (points.shape[0], n_blocks),
                  [points, normals, rings, int(bool(symmetry)), wp.float64(core_radius ** 2),
@@ -232,32 +232,34 @@ def grid_segments_into(seg_a, seg_b, seg_gamma, rings, gamma, upstream, downstre
               outputs=[seg_a, seg_b, seg_gamma], device=device)
 
 
-def add_induced_velocity(out: wp.array, points: wp.array, seg_a, seg_b, seg_gamma,
-                         symmetry: bool, core_radius: float, device: str):
-    """``out += velocity induced at points by the segments``: on a CPU the lane kernel
-    (kernels.lane_velocity), on a GPU one thread a point (kernels.induced_velocity_segments)."""
-    if points.shape[0] == 0 or seg_a.shape[0] == 0:
+def add_induced_velocity(out: wp.array, points: wp.array, segments, symmetry: bool,
+                         core_radius: float, device: str):
+    """``out += velocity induced at points by the segments``, one list of (end a, end b,
+    circulation) arrays after the other: on a CPU the lane kernel (kernels.lane_velocity, the
+    points packed once for all the lists), on a GPU one thread a point
+    (kernels.induced_velocity_segments)."""
+    segments = [abg for abg in segments if abg[0].shape[0]]
+    if points.shape[0] == 0 or not segments:
         return
-    if not str(device).startswith("cuda"):
-        (p,), rows = pack_lanes([points.numpy()], symmetry)
-        groups = rows.shape[0]
+    core2 = wp.float64(core_radius ** 2)
+    if str(device).startswith("cuda"):
+        for a, b, g in segments:
+            launch_split(kernels.induced_velocity_segments, points.shape[0],
+                         [points, a, b, g, int(bool(symmetry)), core2], [out], {0, 6}, device)
+        return
+    (p,), rows = pack_lanes([points.numpy()], symmetry)
+    groups, per = rows.shape
+    p = [_lanes(c, device) for c in p]
+    valid = rows >= 0
+    target = out.numpy()            # a view of a CPU array: adding to it adds to ``out``
+    for a, b, g in segments:
         v = [wp.empty(groups, dtype=kernels.lanes, device=device) for _ in range(3)]
-        launch_split(kernels.lane_velocity, groups,
-                     [*(_lanes(c, device) for c in p), seg_a, seg_b, seg_gamma,
-                      wp.float64(core_radius ** 2)], v, {0, 1, 2, 7, 8, 9}, device)
+        launch_split(kernels.lane_velocity, groups, [*p, a, b, g, core2], v, {0, 1, 2, 7, 8, 9},
+                     device)
         v = np.stack([c.numpy() for c in v], axis=-1)                  # (groups, LANES, 3)
-        per = rows.shape[1]
         if symmetry:
             v = v[:, :per] + v[:, per:] * _MIRROR
-        valid = rows >= 0
-        target = out.numpy()
         target[rows[valid]] += v[valid]
-        if not _shares_memory(out, target):
-            out.assign(target)
-        return
-    launch_split(kernels.induced_velocity_segments, points.shape[0],
-                 [points, seg_a, seg_b, seg_gamma, int(bool(symmetry)), wp.float64(core_radius ** 2)],
-                 [out], {0, 6}, device)
 
 
 #: Spanwise columns per strip of the grid-walk velocity kernel (kernels.grid_velocity_kernel).
@@ -275,11 +277,6 @@ def add_grid_velocity(out: wp.array, points: wp.array, rings: wp.array, seg_gamm
     launch_split(kernels.grid_velocity_kernel(block), points.shape[0],
                  [points, rings, seg_gamma, int(bool(symmetry)), wp.float64(core_radius ** 2)],
                  [out], {0, 5}, device)
-
-
-def _shares_memory(array: wp.array, host: np.ndarray) -> bool:
-    """Whether ``array.numpy()`` returned a view of the array's memory (a CPU array) or a copy."""
-    return host.ctypes.data == array.ptr
 
 
 def root_on_plane(vertices: np.ndarray, symmetry: bool) -> bool:

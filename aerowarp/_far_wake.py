@@ -28,6 +28,7 @@ import numpy as np
 import warp as wp
 
 from . import _device, kernels
+from ._forces import SegmentSet
 
 
 @dataclass(frozen=True)
@@ -103,8 +104,6 @@ class FarWake:
     """
 
     def __init__(self, wake_shapes, row_length: float, col_widths, ratio: float, device: str):
-        from ._forces import SegmentSet
-
         self.levels = [far_wake_levels(m, n, row_length, w, ratio)
                        for (m, n), w in zip(wake_shapes, col_widths)]
         self._grids = []      # per surface: [(rows, cols, vertices, gamma, zeros)] of the coarse levels

@@ -66,16 +66,22 @@ def fill_segments(segments: SegmentSet, rings, gammas, upstream, downstream, on_
 
 
 def add_velocity(out: wp.array, points: wp.array, segment_sets, lattice: Lattice, device: str):
-    """``out += velocity induced at points by every segment set`` (image vortices included)."""
-    cpu = not str(device).startswith("cuda")
+    """``out += velocity induced at points by every segment set`` (image vortices included).
+
+    A GPU walks the structured sets' grids (kernels.grid_velocity_kernel); a CPU takes every
+    set's segment list in one call of the lane kernel."""
+    if not str(device).startswith("cuda"):
+        _device.add_induced_velocity(out, points, [(s.a, s.b, s.gamma) for s in segment_sets],
+                                     lattice.symmetry, lattice.core_radius, device)
+        return
     for s in segment_sets:
-        if len(s.grids) == len(s.offsets) - 1 and not cpu:     # structured: walk the grids
+        if len(s.grids) == len(s.offsets) - 1:     # structured: walk the grids
             for k, rings in enumerate(s.grids):
                 _device.add_grid_velocity(out, points, rings,
                                           s.gamma[int(s.offsets[k]):int(s.offsets[k + 1])],
                                           lattice.symmetry, lattice.core_radius, device)
         else:
-            _device.add_induced_velocity(out, points, s.a, s.b, s.gamma, lattice.symmetry,
+            _device.add_induced_velocity(out, points, [(s.a, s.b, s.gamma)], lattice.symmetry,
                                          lattice.core_radius, device)
 
 

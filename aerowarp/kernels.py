@@ -19,11 +19,10 @@ import warp as wp
 # forward kernels only: no adjoints to compile (the derivatives here are analytic)
 wp.set_module_options({"enable_backward": False})
 
-#: Spanwise columns per thread of the normal-wash AIC kernel (normalwash_kernel), the
-#: fastest of 1, 2, 4, 8 in benchmarks/aero.py: on an H100 2 (7.2e10 ring interactions/s
-#: against 5.7e10, 4.4e10, 3.9e10), on a CPU core 8 (5.6e7 against 4.6e7, 5.3e7 for 2, 4).
+#: Spanwise columns per thread of the normal-wash AIC kernel (normalwash_kernel) on a GPU, the
+#: fastest of 1, 2, 4, 8 in benchmarks/aero.py on an H100 (7.2e10 ring interactions/s against
+#: 5.7e10, 4.4e10, 3.9e10).  A CPU takes the lane kernel (lane_normalwash_kernel) instead.
 BLOCK_CUDA = 2
-BLOCK_CPU = 8
 
 FOUR_PI = wp.constant(wp.float64(12.566370614359172))
 ZERO = wp.constant(wp.float64(0.0))

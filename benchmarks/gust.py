@@ -44,7 +44,7 @@ SPEED, ALPHA_DEG, CHORD = 30.0, 5.0, 0.1
 def _stages():
     """(owner, attribute, label) of the stages ``--split`` times."""
     import structures
-    from aerowarp import _device, _far_wake, _forces, unsteady
+    from aerowarp import _device, _forces, unsteady
     from stability import mapping
 
     U = unsteady.UnsteadyState
@@ -55,7 +55,6 @@ def _stages():
             (scipy.linalg, "lu_solve", "aero: host LU solve"),
             (U, "_add_induced", "aero: induction at the collocation points and segment midpoints"),
             (_forces, "bound_forces", "aero: force kernels + download"),
-            (_far_wake.FarWake, "fill", "aero: far-wake agglomeration"),
             (U, "_fill_segments", "aero: segment fill"),
             (U, "_upload_rings", "aero: ring upload"),
             (U, "snapshot", "coupling: rewind point (device copy)"),
