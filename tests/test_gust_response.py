@@ -83,6 +83,23 @@ def test_settings_are_validated():
         CouplingSettings(tol=0.0)
 
 
+def test_predictor_lands_within_the_coupling_tolerance(pazy_small):
+    """The first pass starts from the beam's step under loads extrapolated from the last two
+    steps: inside a gust most steps converge in that one pass, and the history is the one a
+    coupling 1000 times tighter gives (which takes more passes), to well under the 1e-6 tolerance
+    times the tip deflection."""
+    gust = aerowarp.OneMinusCosineGust(length=0.5, amplitude=0.3, x0=-0.1)
+    eq = stability.static_equilibrium(pazy_small, 30.0, 1.225, 5.0)
+    runs = [gust_response(pazy_small, 30.0, 1.225, 5.0, gust, duration=0.03, tol=tol, equilibrium=eq)
+            for tol in (1e-6, 1e-9)]
+    # measured: 1.0 passes a step after the first two at tol 1e-6 (2.0 with the constant-
+    # acceleration predictor of the generalised-alpha kinematics, before)
+    assert runs[0].subiterations[3:].mean() < 1.2
+    assert runs[1].subiterations[3:].mean() > runs[0].subiterations[3:].mean()
+    dz = np.abs(runs[0].tip_displacement[:, 2] - runs[1].tip_displacement[:, 2]).max()
+    assert dz < 1e-6 * np.abs(runs[1].tip_displacement[:, 2]).max()
+
+
 def test_loose_coupling_close_to_strong_at_small_steps(pazy_small):
     """At one panel per step the loose (one pass) and strong solutions differ by the lag of the
     loads over a step: well under 1 % of the gust increment of the tip deflection."""
