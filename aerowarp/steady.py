@@ -99,23 +99,41 @@ class SteadyCache:
     refinement while each sweep cuts the residual tenfold, then GMRES preconditioned with the
     factors; it factors only when GMRES does not get there in ``max_iter`` iterations (the
     lattice moved too much, or its size changed). A fresh cache factors on first use.
+
+    With ``warm_start`` the refinement starts from the previous solution instead of the old
+    factors' solution of the new system: in a converging coupled iteration that one is nearer
+    (on the Pazy wing at N = 60 it saves two of the six sweeps of the last iterations). The path
+    then depends on the solve before, so an unsteady run (which must repeat itself on a
+    restart) keeps the default.
     """
 
-    def __init__(self, rtol: float = 1e-13, max_iter: int = 12):
+    def __init__(self, rtol: float = 1e-13, max_iter: int = 12, warm_start: bool = False):
         self.rtol = float(rtol)
         self.max_iter = int(max_iter)
+        self.warm_start = bool(warm_start)
         self.lu = None
         self.factorisations = 0
         self.iterations = 0     # GMRES iterations of the reuses
+        self._last = None
 
     def solve(self, matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        x = self._solve(matrix, rhs)
+        if self.warm_start:
+            self._last = x
+        return x
+
+    def _solve(self, matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         if self.lu is not None and self.lu[0].shape == matrix.shape:
             lu = self.lu
             scale = max(np.linalg.norm(rhs), np.finfo(float).tiny)
             # iterative refinement on the old factors: each sweep a product and a solve, and
             # the residual shrinks by the factors' distance from the matrix (1e-3 or less
             # between the steps of a run); GMRES where it does not shrink fast
-            x = scipy.linalg.lu_solve(lu, rhs)
+            last = self._last
+            if last is not None and last.shape == rhs.shape:
+                x = last + scipy.linalg.lu_solve(lu, rhs - matrix @ last)
+            else:
+                x = scipy.linalg.lu_solve(lu, rhs)
             residual = rhs - matrix @ x
             size = np.linalg.norm(residual)
             for sweep in range(self.max_iter):

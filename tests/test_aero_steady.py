@@ -134,3 +134,29 @@ def test_steady_cache_reuses_factors_and_matches_the_direct_solve():
     other = aerowarp.Lattice.tapered(2.0, 0.5, 0.3, 4, 12, symmetry=True)
     aerowarp.solve_steady(other, 30.0, 4.0, 1.225, cache=cache)
     assert cache.factorisations == 2
+
+
+def test_steady_cache_warm_start_from_the_previous_solution():
+    """``warm_start``: the refinement starts from the last solution; the same answer to the
+    residual tolerance, in fewer products than from the factors' own solution when the new
+    system is near the old one (the late iterations of a coupled solve)."""
+    lat = aerowarp.Lattice.tapered(2.0, 0.5, 0.3, 6, 12, symmetry=True)
+    grid = lat.surfaces[0]
+    shapes = []
+    for tip in (0.02, 0.0201, 0.020101):     # bendings converging to 1 % of the span
+        bent = grid.copy()
+        bent[..., 2] += tip * (grid[..., 1] / 2.0) ** 2
+        shapes.append(aerowarp.Lattice.from_grid(bent, symmetry=True))
+    caches = [aerowarp.SteadyCache(), aerowarp.SteadyCache(warm_start=True)]
+    for cache in caches:
+        aerowarp.solve_steady(lat, 30.0, 4.0, 1.225, cache=cache)
+        aerowarp.solve_steady(shapes[0], 30.0, 4.0, 1.225, cache=cache)
+    sweeps = []
+    for cache in caches:
+        before = cache.iterations
+        out = aerowarp.solve_steady(shapes[2], 30.0, 4.0, 1.225, cache=cache)
+        sweeps.append(cache.iterations - before)
+        direct = aerowarp.solve_steady(shapes[2], 30.0, 4.0, 1.225)
+        np.testing.assert_allclose(out.gamma, direct.gamma, rtol=0, atol=1e-11 * np.abs(direct.gamma).max())
+        assert cache.factorisations == 1
+    assert sweeps[1] < sweeps[0]      # measured: 1 sweep against 3
