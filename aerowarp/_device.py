@@ -194,7 +194,8 @@ def normalwash_into(out: wp.array, points: wp.array, normals: wp.array, rings: w
         return
     if not str(device).startswith("cuda") and block is None:
         (p, nrm), rows = pack_lanes([points.numpy(), normals.numpy()], symmetry)
-        launch_split(kernels.lane_normalwash_kernel(rows.shape[1]), (rows.shape[0], n_span),
+        launch_split(kernels.lane_normalwash_kernel(rows.shape[1]),
+                     (rows.shape[0], -(-n_span // kernels.LANE_BLOCK)),
                      [*(_lanes(c, device) for c in p), *(_lanes(c, device) for c in nrm),
                       wp.array(rows, dtype=int, device=device), rings,
                       wp.float64(core_radius ** 2), int(col0)], [out], {0, 1, 2, 3, 4, 5, 6},

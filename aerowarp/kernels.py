@@ -782,18 +782,31 @@ def _lane_normalwash(x: lanes, y: lanes, z: lanes, nx: lanes, ny: lanes, nz: lan
     return wp.cw_mul(f, wp.cw_mul(nx, cx) + wp.cw_mul(ny, cy) + wp.cw_mul(nz, cz))
 
 
-@functools.cache
-def lane_normalwash_kernel(per: int):
-    """``kernel(px, py, pz, nx, ny, nz, rows, rings, core2, col0, out)`` writes
-    ``out[rows[t, l], col0 + i n + j] = n . v_ij(x)`` for the unit rings of ring column j; launch
-    over (groups, n).  ``rows`` (groups, per) names each lane's row (-1: padding).  ``per`` is
-    LANES, or LANES / 2 when the upper half of the lanes holds the mirror images of the lower
-    half's points and normals (each row then gets the sum of its two lanes: the image).
+#: Spanwise columns per thread of the CPU's normal-wash AIC kernel (lane_normalwash_kernel): the
+#: chordwise segments between them are evaluated once for both neighbours.  On the Pazy lattice
+#: (M = 16, N = 60, images) one core takes 17.2 ms a column at a time, 14.5 ms for 4, 13.8 ms
+#: for 8 and 13.5 ms for 12.
+LANE_BLOCK = 8
 
-    The thread walks its column chordwise, one segment per iteration (the front of the first
-    ring, then each ring's left, right and rear, the rear being the next ring's front): a single
+
+@functools.cache
+def lane_normalwash_kernel(per: int, block: int = LANE_BLOCK):
+    """``kernel(px, py, pz, nx, ny, nz, rows, rings, core2, col0, out)`` writes
+    ``out[rows[t, l], col0 + i n + j] = n . v_ij(x)`` for the unit rings of ring columns
+    ``j = jb block ... jb block + block - 1``; launch over (groups, ceil(n / block)).  ``rows``
+    (groups, per) names each lane's row (-1: padding).  ``per`` is LANES, or LANES / 2 when the
+    upper half of the lanes holds the mirror images of the lower half's points and normals (each
+    row then gets the sum of its two lanes: the image).
+
+    The thread walks its strip of columns row by row, one segment per iteration: the fronts of
+    the first row's rings, then per row the chordwise lines from left to right (each the right
+    side of one ring and the left of the next) and the rings' rears, each rear completing a
+    ring and being the front of the ring behind.  Every segment of the strip is evaluated once,
+    ``(block + 1) / block`` chordwise lines a column instead of two, and each ring sums front,
+    left, right and rear in that order (the same sums, bit for bit, for any ``block``).  A single
     segment evaluation in the loop body is what lets the compiler keep the lanes in vector
     registers (three calls per iteration ran at a third of the speed)."""
+    strip = wp.types.matrix(shape=(block, LANES), dtype=wp.float64)
 
     @wp.kernel(module="unique")
     def lane_normalwash(px: wp.array(dtype=lanes), py: wp.array(dtype=lanes),
@@ -801,7 +814,7 @@ def lane_normalwash_kernel(per: int):
                         ny: wp.array(dtype=lanes), nz: wp.array(dtype=lanes),
                         rows: wp.array2d(dtype=int), rings: wp.array2d(dtype=wp.vec3d),
                         core2: wp.float64, col0: int, out: wp.array2d(dtype=wp.float64)):
-        t, j = wp.tid()
+        t, jb = wp.tid()
         x = px[t]
         y = py[t]
         z = pz[t]
@@ -810,36 +823,49 @@ def lane_normalwash_kernel(per: int):
         uz = nz[t]
         m = rings.shape[0] - 1
         n = rings.shape[1] - 1
-        ring = lanes()
-        for s in range(3 * m + 1):
-            i = s / 3
-            kind = s - 3 * i        # 0: spanwise (i, j) -> (i, j + 1); 1: left; 2: right
-            ia = i
-            ja = j
-            ib = i
-            jb = j + 1
-            if kind == 1:
-                ib = i + 1
-                jb = j
-            if kind == 2:
-                ja = j + 1
-                ib = i + 1
-            w = _lane_normalwash(x, y, z, ux, uy, uz, rings[ia, ja], rings[ib, jb], core2)
-            if kind == 0:
-                if i > 0:           # the rear of ring (i - 1, j): that ring is complete
-                    ring = ring - w
-                    k = col0 + (i - 1) * n + j
-                    for l in range(per):
-                        r = rows[t, l]
-                        if r >= 0:
-                            if per < LANES:
-                                out[r, k] = ring[l] + ring[l + per]
-                            else:
-                                out[r, k] = ring[l]
-                ring = w            # the front of ring (i, j)
-            elif kind == 1:
-                ring = ring - w
+        j0 = jb * block
+        nb = wp.min(block, n - j0)      # columns of this strip
+        width = 2 * nb + 1              # segments a row: nb + 1 chordwise lines, nb rears
+        ring = strip()                  # the rings of the current row, as far as summed
+        for s in range(nb + width * m):
+            i = 0
+            u = 0
+            ia = 0                      # the fronts of row 0: (0, j0 + s) -> (0, j0 + s + 1)
+            ja = j0 + s
+            ib = 0
+            jb_ = j0 + s + 1
+            if s >= nb:
+                i = (s - nb) / width
+                u = s - nb - width * i
+                if u <= nb:             # chordwise line j0 + u: (i, j) -> (i + 1, j)
+                    ia = i
+                    ja = j0 + u
+                    ib = i + 1
+                    jb_ = ja
+                else:                   # rear of ring (i, j): (i + 1, j) -> (i + 1, j + 1)
+                    ia = i + 1
+                    ja = j0 + u - nb - 1
+                    ib = i + 1
+                    jb_ = ja + 1
+            w = _lane_normalwash(x, y, z, ux, uy, uz, rings[ia, ja], rings[ib, jb_], core2)
+            if s < nb:
+                ring[s] = w
+            elif u <= nb:
+                if u < nb:
+                    ring[u] = ring[u] - w           # the left side of ring (i, j0 + u)
+                if u > 0:
+                    ring[u - 1] = ring[u - 1] + w   # the right side of ring (i, j0 + u - 1)
             else:
-                ring = ring + w
+                k = u - nb - 1
+                done = ring[k] - w
+                col = col0 + i * n + j0 + k
+                for l in range(per):
+                    r = rows[t, l]
+                    if r >= 0:
+                        if per < LANES:
+                            out[r, col] = done[l] + done[l + per]
+                        else:
+                            out[r, col] = done[l]
+                ring[k] = w             # the front of ring (i + 1, j0 + k)
 
     return lane_normalwash

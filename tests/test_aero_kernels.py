@@ -146,7 +146,8 @@ def test_grid_walk_velocity_block_sizes_match_rings(device):
     from aerowarp import _device, _forces
     from aerowarp.influence import segment_sets
     rng = np.random.default_rng(6)
-    lat = aerowarp.Lattice.from_grid(_random_grid(rng, 3, 7) + np.array([0.0, 0.1, 0.0]),
+    # 11 columns: a full strip of the AIC kernel (kernels.LANE_BLOCK = 8 columns) and a part one
+    lat = aerowarp.Lattice.from_grid(_random_grid(rng, 3, 11) + np.array([0.0, 0.1, 0.0]),
                                      symmetry=True)
     gamma = rng.standard_normal(lat.n_panels)
     points = rng.random((40, 3)) * np.array([1.0, 3.5, 0.5])
@@ -175,7 +176,8 @@ def test_cpu_lane_kernels_match_numpy(symmetry, n_points):
     from aerowarp import _device, _forces
     from aerowarp.influence import segment_sets
     rng = np.random.default_rng(10 + n_points)
-    lat = aerowarp.Lattice.from_grid(_random_grid(rng, 3, 7) + np.array([0.0, 0.1, 0.0]),
+    # 11 columns: a full strip of the AIC kernel (kernels.LANE_BLOCK = 8 columns) and a part one
+    lat = aerowarp.Lattice.from_grid(_random_grid(rng, 3, 11) + np.array([0.0, 0.1, 0.0]),
                                      symmetry=symmetry)
     rings = lat.rings[0]
     points = rng.random((n_points, 3)) * np.array([1.0, 3.5, 0.5])
