@@ -54,6 +54,7 @@ def _positive_env(name: str, default: int, minimum: int) -> int:
 
 
 _blas_controller = None
+_blas_limit = 0         # the limit of the innermost blas_threads context (0: none)
 
 
 @contextlib.contextmanager
@@ -65,16 +66,20 @@ def blas_threads(device: str):
     device (the host's BLAS then works alone) or with ``AEROWARP_BLAS_THREADS=0``.
     """
     limit = 0 if str(device).startswith("cuda") else _positive_env("AEROWARP_BLAS_THREADS", 1, 0)
-    if limit == 0:
+    global _blas_controller, _blas_limit
+    if limit == 0 or limit == _blas_limit:      # nested in a context with the same limit: as is
         yield
         return
-    global _blas_controller
     if _blas_controller is None:
         import scipy.linalg  # noqa: F401  (scipy's own OpenBLAS is loaded by then)
         from threadpoolctl import ThreadpoolController
         _blas_controller = ThreadpoolController()
-    with _blas_controller.limit(limits=limit, user_api="blas"):
-        yield
+    outer, _blas_limit = _blas_limit, limit
+    try:
+        with _blas_controller.limit(limits=limit, user_api="blas"):
+            yield
+    finally:
+        _blas_limit = outer
 
 
 def _executor(n: int) -> ThreadPoolExecutor:

@@ -226,6 +226,13 @@ def static_equilibrium(
         If the coupled iteration does not converge in ``max_iter`` or diverges; with the history.
     """
     _check_conditions(velocity, density, alpha_deg)
+    with aerowarp.blas_threads(device):     # once for all the iterations' solves
+        return _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_iter,
+                                   initial, device, memory)
+
+
+def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_iter, initial,
+                        device, memory) -> StaticEquilibrium:
     beam, strips, coarse = _pitched_model(wing, alpha_deg)
     extra = st.Loads(gravity=GRAVITY) if gravity else st.Loads()
     free = beam.free_dofs
