@@ -60,6 +60,20 @@ def test_spanwise_convergence_is_first_order():
     assert abs(d2) / tips[2] < 0.015
 
 
+def test_coarse_first_iteration_leaves_the_equilibrium():
+    """From the undeformed wing the first coupling iteration runs on half the panels each way;
+    the equilibrium is the one a start from a nearby equilibrium finds (every iteration on the
+    wing's own lattice) to the coupling tolerance, and the returned lattice is the wing's own."""
+    wing = stability.cases.pazy(skin=True, n_span=30)
+    eq = stability.static_equilibrium(wing, velocity=40.0, alpha_deg=5.0, tol=1e-9)
+    near = stability.static_equilibrium(wing, velocity=39.0, alpha_deg=5.0)
+    again = stability.static_equilibrium(wing, velocity=40.0, alpha_deg=5.0, tol=1e-9, initial=near)
+    assert tuple(eq.lattice.shapes) == ((wing.n_chord, wing.n_span),)
+    np.testing.assert_allclose(eq.beam_state.q, again.beam_state.q, rtol=0,
+                               atol=1e-8 * np.abs(eq.beam_state.q).max())
+    np.testing.assert_allclose(eq.lift, again.lift, rtol=1e-8)
+
+
 def test_rigid_wing_reproduces_the_steady_vlm():
     """A very stiff beam: the coupled solution is the plain UVLM on the pitched lattice."""
     soft = stability.cases.pazy(skin=True, n_span=20)
