@@ -10,7 +10,10 @@ is the number of cores this process may use, or ``AEROWARP_CPU_THREADS``.
 OpenBLAS keeps its worker threads spinning for a while after each call; on a machine with few
 cores they then take the cores from these kernels (a 480 x 480 LU measured 50 times slower with
 two BLAS threads on 2 cores). :func:`blas_threads` holds BLAS to ``AEROWARP_BLAS_THREADS``
-threads (default 1; 0 leaves BLAS alone) inside the CPU solvers; on a GPU BLAS is left alone.
+threads (0 leaves BLAS alone) inside the solvers: by default one with a CPU device, and with a
+CUDA device half the host's cores, at most 8. On a 16-core H100 host all 16 made the Pazy
+static sweep 4.4 times slower (7.6 s, against 1.7-1.9 s with 1, 4 or 8 threads), while 8
+against 1 took the free-wake gust at N = 60 from 51 to 60 steps/s.
 """
 
 from __future__ import annotations
@@ -59,13 +62,16 @@ _blas_limit = 0         # the limit of the innermost blas_threads context (0: no
 
 @contextlib.contextmanager
 def blas_threads(device: str):
-    """Context manager: BLAS on ``AEROWARP_BLAS_THREADS`` threads (default 1) for CPU work.
+    """Context manager: BLAS on ``AEROWARP_BLAS_THREADS`` threads for the work on ``device``
+    (default 1 for a CPU device; half the cores, at most 8, for a CUDA device).
 
-    aerowarp's solvers use it around their own work on a CPU device; a script that mixes its
-    own BLAS-heavy steps with aerowarp CPU kernels may use it too. Does nothing for a CUDA
-    device (the host's BLAS then works alone) or with ``AEROWARP_BLAS_THREADS=0``.
+    aerowarp's solvers use it around their own work; a script that mixes its own BLAS-heavy
+    steps with aerowarp CPU kernels may use it too, and a loop of many short calls (a stepper's
+    steps) may hold it once around the loop: a context nested in one with the same limit changes
+    nothing. Does nothing with ``AEROWARP_BLAS_THREADS=0``.
     """
-    limit = 0 if str(device).startswith("cuda") else _positive_env("AEROWARP_BLAS_THREADS", 1, 0)
+    cuda = str(device).startswith("cuda")
+    limit = _positive_env("AEROWARP_BLAS_THREADS", min(8, max(1, cpu_threads() // 2)) if cuda else 1, 0)
     global _blas_controller, _blas_limit
     if limit == 0 or limit == _blas_limit:      # nested in a context with the same limit: as is
         yield

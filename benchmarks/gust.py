@@ -18,25 +18,20 @@ Run: ``python benchmarks/gust.py [--device cuda:0] [--n-span 30] [--steps 60] [-
 
 from __future__ import annotations
 
+import argparse
+import collections
+import contextlib
+import functools
 import os
+import platform
+import time
 
-# OpenBLAS with two threads on this 2-core machine factors the 480 x 480 influence matrix in about
-# 180 ms instead of 3 ms (thread contention): one BLAS thread unless the caller says otherwise
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import scipy.linalg
+import warp as wp
 
-import argparse  # noqa: E402
-import collections  # noqa: E402
-import contextlib  # noqa: E402
-import functools  # noqa: E402
-import platform  # noqa: E402
-import time  # noqa: E402
-
-import scipy.linalg  # noqa: E402
-import warp as wp  # noqa: E402
-
-import aerowarp  # noqa: E402
-import stability  # noqa: E402
-from stability.timedomain import AeroelasticStepper, CouplingSettings  # noqa: E402
+import aerowarp
+import stability
+from stability.timedomain import AeroelasticStepper, CouplingSettings
 
 SPEED, ALPHA_DEG, CHORD = 30.0, 5.0, 0.1
 
@@ -108,7 +103,9 @@ def run_case(wing, eq, device: str, free_wake: bool, n_steps: int, warmup: int =
     stepper.timings = {k: 0.0 for k in stepper.timings}
     passes = 0
     totals, counts = collections.defaultdict(float), collections.Counter()
-    with _timed_stages(totals, counts) if split else contextlib.nullcontext():
+    # the BLAS thread limit held over the timed loop, as gust_response holds it over a run
+    with _timed_stages(totals, counts) if split else contextlib.nullcontext(), \
+            aerowarp.blas_threads(device):
         wp.synchronize()
         t0 = time.perf_counter()
         for _ in range(n_steps):

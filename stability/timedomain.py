@@ -669,10 +669,12 @@ def gust_response(
     lift0, force0 = stepper.initial_lift()
     rec.add(stepper, lift0, force0, 0)
     t0 = _time.perf_counter()
-    for n in tqdm(range(1, n_steps + 1), desc="gust response", unit="step", disable=not progress):
-        result = stepper.step()
-        if n % output_every == 0 or n == n_steps:
-            rec.add(stepper, result.forces.lift, result.forces.force, result.subiterations)
+    # the BLAS thread limit once for the run (each step's own is then a no-op)
+    with aerowarp.blas_threads(device):
+        for n in tqdm(range(1, n_steps + 1), desc="gust response", unit="step", disable=not progress):
+            result = stepper.step()
+            if n % output_every == 0 or n == n_steps:
+                rec.add(stepper, result.forces.lift, result.forces.force, result.subiterations)
     timings = dict(stepper.timings, total=_time.perf_counter() - t0)
     return rec.history(stepper, timings)
 

@@ -224,7 +224,9 @@ def test_cpu_threads_change_nothing(monkeypatch):
 
 def test_blas_is_held_to_one_thread_inside_the_cpu_solvers(monkeypatch):
     """OpenBLAS workers spinning after a call take the cores of the split CPU kernels:
-    inside aerowarp's CPU solvers BLAS runs on AEROWARP_BLAS_THREADS threads (default 1)."""
+    inside aerowarp's CPU solvers BLAS runs on AEROWARP_BLAS_THREADS threads (default 1), on
+    a CUDA device's host on half the cores, at most 8 (all 16 of an H100 host made the static
+    sweep 4.4 times slower); a nested context with the same limit changes nothing."""
     from threadpoolctl import threadpool_info
 
     from aerowarp import _device
@@ -232,12 +234,17 @@ def test_blas_is_held_to_one_thread_inside_the_cpu_solvers(monkeypatch):
     def blas_threads():
         return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
 
+    monkeypatch.delenv("AEROWARP_BLAS_THREADS", raising=False)
     before = blas_threads()
     with _device.blas_threads("cpu"):
         assert set(blas_threads().values()) == {1}
+        with _device.blas_threads("cpu"):
+            assert set(blas_threads().values()) == {1}
+        assert set(blas_threads().values()) == {1}
     assert blas_threads() == before
-    with _device.blas_threads("cuda:0"):          # the host of a GPU run keeps its BLAS threads
-        assert blas_threads() == before
+    with _device.blas_threads("cuda:0"):          # the device string is all it looks at
+        assert set(blas_threads().values()) == {min(8, max(1, _device.cpu_threads() // 2))}
+    assert blas_threads() == before
     monkeypatch.setenv("AEROWARP_BLAS_THREADS", "0")
     with _device.blas_threads("cpu"):
         assert blas_threads() == before
