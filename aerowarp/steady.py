@@ -191,12 +191,13 @@ def solve_with_wake(lat: Lattice, v_inf: np.ndarray, wake_grids, device: str,
                                lat.core_radius, device)
     shapes = [(w.shape[0] - 1, w.shape[1] - 1) for w in wake_grids]
     kutta = kutta_columns(lat, shapes)
-    # + A_w K, in place (a fresh array): every wake ring of a column onto its trailing-edge ring
+    # + A_w K, in place (a fresh array): every wake ring of a column onto its trailing-edge ring,
+    # the trailing-edge rings of a surface being consecutive columns (a slice, not a gather)
     matrix = a_bound
     w0 = 0
     for (m, n), (kw, nw) in zip(lat.shapes, shapes):
-        te = kutta[w0:w0 + nw]
-        matrix[:, te] += a_wake[:, w0:w0 + kw * nw].reshape(-1, kw, nw).sum(axis=1)
+        te0 = int(kutta[w0])
+        matrix[:, te0:te0 + nw] += a_wake[:, w0:w0 + kw * nw].reshape(-1, kw, nw).sum(axis=1)
         w0 += kw * nw
     rhs = -lat.normals @ v_inf
     gamma = scipy.linalg.solve(matrix, rhs) if cache is None else cache.solve(matrix, rhs)
