@@ -31,6 +31,12 @@ from . import _device, kernels
 from ._forces import SegmentSet
 
 
+def check_far_wake(ratio) -> None:
+    """The ``far_wake`` setting of a flow: None (exact) or a ratio in (0, 1]."""
+    if ratio is not None and not (np.isfinite(ratio) and 0.0 < ratio <= 1.0):
+        raise ValueError(f"far_wake must be in (0, 1] or None, got {ratio}")
+
+
 @dataclass(frozen=True)
 class Level:
     """Wake rows ``start`` to ``stop - 1`` merged in blocks of ``row_stride x col_stride`` rings."""

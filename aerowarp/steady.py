@@ -113,7 +113,7 @@ class SteadyCache:
         self.warm_start = bool(warm_start)
         self.lu = None
         self.factorisations = 0
-        self.iterations = 0     # GMRES iterations of the reuses
+        self.iterations = 0     # refinement sweeps and GMRES iterations of the reuses
         self._last = None
 
     def solve(self, matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -129,9 +129,9 @@ class SteadyCache:
             # iterative refinement on the old factors: each sweep a product and a solve, and
             # the residual shrinks by the factors' distance from the matrix (1e-3 or less
             # between the steps of a run); GMRES where it does not shrink fast
-            last = self._last
-            if last is not None and last.shape == rhs.shape:
-                x = last + scipy.linalg.lu_solve(lu, rhs - matrix @ last)
+            previous = self._last
+            if previous is not None and previous.shape == rhs.shape:
+                x = previous + scipy.linalg.lu_solve(lu, rhs - matrix @ previous)
             else:
                 x = scipy.linalg.lu_solve(lu, rhs)
             residual = rhs - matrix @ x

@@ -29,7 +29,7 @@ import scipy.linalg
 import warp as wp
 
 from . import _device, _forces, kernels
-from ._far_wake import FarWake
+from ._far_wake import FarWake, check_far_wake
 from .gusts import Gust
 from .influence import Wake
 from .lattice import Lattice, collocation_points, ring_vertices
@@ -95,8 +95,7 @@ class UnsteadyFlow:
             raise TypeError(f"gust must be a Gust, got {type(self.gust).__name__}")
         if self.gamma_rate_order not in (1, 2):
             raise ValueError(f"gamma_rate_order must be 1 or 2, got {self.gamma_rate_order}")
-        if self.far_wake is not None and not (np.isfinite(self.far_wake) and 0.0 < self.far_wake <= 1.0):
-            raise ValueError(f"far_wake must be in (0, 1] or None, got {self.far_wake}")
+        check_far_wake(self.far_wake)
 
     @property
     def speed(self) -> float:

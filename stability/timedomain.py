@@ -32,6 +32,7 @@ import numpy as np
 
 import aerowarp
 import structures as st
+from aerowarp._far_wake import check_far_wake
 
 from .static import (GRAVITY, AeroelasticConvergenceError, StaticEquilibrium, _anderson,
                      _check_conditions, static_equilibrium)
@@ -118,8 +119,7 @@ class CouplingSettings:
             raise ValueError(f"atol must be non-negative, got {self.atol}")
         if int(self.max_subiterations) != self.max_subiterations or self.max_subiterations < 1:
             raise ValueError(f"max_subiterations must be a positive integer, got {self.max_subiterations}")
-        if self.far_wake is not None and not (np.isfinite(self.far_wake) and 0.0 < self.far_wake <= 1.0):
-            raise ValueError(f"far_wake must be in (0, 1] or None, got {self.far_wake}")
+        check_far_wake(self.far_wake)   # early, before an equilibrium is computed for the run
 
 
 # ---------------------------------------------------------------------------- checkpoint
