@@ -246,9 +246,9 @@ def grid_segments_into(seg_a, seg_b, seg_gamma, rings, gamma, upstream, downstre
 
 def add_induced_velocity(out: wp.array, points: wp.array, segments, symmetry: bool,
                          core_radius: float, device: str):
-    """``out += velocity induced at points by the segments``, one list of (end a, end b,
-    circulation) arrays after the other: on a CPU the lane kernel (kernels.lane_velocity, the
-    points packed once for all the lists), on a GPU one thread a point
+    """``out += velocity induced at points by the segments``, lists of (end a, end b,
+    circulation) arrays: on a CPU the lane kernel (kernels.lane_velocity) in one pass over the
+    points for the lists joined, on a GPU one thread a point a list
     (kernels.induced_velocity_segments)."""
     segments = [abg for abg in segments if abg[0].shape[0]]
     if points.shape[0] == 0 or not segments:
@@ -264,14 +264,17 @@ def add_induced_velocity(out: wp.array, points: wp.array, segments, symmetry: bo
     p = [_lanes(c, device) for c in p]
     valid = rows >= 0
     target = out.numpy()            # a view of a CPU array: adding to it adds to ``out``
-    for a, b, g in segments:
-        v = [wp.empty(groups, dtype=kernels.lanes, device=device) for _ in range(3)]
-        launch_split(kernels.lane_velocity, groups, [*p, a, b, g, core2], v, {0, 1, 2, 7, 8, 9},
-                     device)
-        v = np.stack([c.numpy() for c in v], axis=-1)                  # (groups, LANES, 3)
-        if symmetry:
-            v = v[:, :per] + v[:, per:] * _MIRROR
-        target[rows[valid]] += v[valid]
+    if len(segments) == 1:
+        a, b, g = segments[0]
+    else:                           # one pass over the points for all the lists
+        a, b, g = (np.concatenate([abg[k].numpy() for abg in segments]) for k in range(3))
+        a, b, g = vec3(a, device), vec3(b, device), scalars(g, device)
+    v = [wp.empty(groups, dtype=kernels.lanes, device=device) for _ in range(3)]
+    launch_split(kernels.lane_velocity, groups, [*p, a, b, g, core2], v, {0, 1, 2, 7, 8, 9}, device)
+    v = np.stack([c.numpy() for c in v], axis=-1)                      # (groups, LANES, 3)
+    if symmetry:
+        v = v[:, :per] + v[:, per:] * _MIRROR
+    target[rows[valid]] += v[valid]
 
 
 #: Spanwise columns per strip of the grid-walk velocity kernel (kernels.grid_velocity_kernel).

@@ -160,6 +160,34 @@ class SteadyCache:
         return scipy.linalg.lu_solve(self.lu, rhs)
 
 
+def _bound_and_wake_aic(lat: Lattice, wake_grids, device: str) -> tuple:
+    """Normal-wash influence of the bound rings and of the wake rings at the collocation points:
+    (n_panels, n_panels) and (n_panels, sum K N), each wake's columns row-major.
+
+    Where every wake starts on its surface's trailing-edge ring line (bit for bit, as
+    :func:`steady_wake` builds them), each surface and its wake are one grid of M + K ring rows
+    for one kernel pass: the wake's first segments are the trailing edge's, and the ring sums are
+    those of separate passes, bit for bit, without a second pass over the points."""
+    args = (lat.collocation, lat.normals)
+    wakes = [np.asarray(w, dtype=np.float64) for w in wake_grids]
+    if len(wakes) != len(lat.rings) or not all(
+            w.shape[1:] == r.shape[1:] and np.array_equal(w[0], r[-1])
+            for w, r in zip(wakes, lat.rings)):
+        return (normalwash_matrix(*args, lat.rings, lat.symmetry, lat.core_radius, device),
+                normalwash_matrix(*args, wakes, lat.symmetry, lat.core_radius, device))
+    joined = normalwash_matrix(*args, [np.concatenate([r, w[1:]]) for r, w in zip(lat.rings, wakes)],
+                               lat.symmetry, lat.core_radius, device)
+    bound, wake, c0 = [], [], 0
+    for (m, n), w in zip(lat.shapes, wakes):
+        kw = w.shape[0] - 1
+        bound.append(joined[:, c0:c0 + m * n])
+        wake.append(joined[:, c0 + m * n:c0 + (m + kw) * n])
+        c0 += (m + kw) * n
+    if len(bound) == 1:             # views of the one array: no copy
+        return bound[0], wake[0]
+    return np.hstack(bound), np.hstack(wake)
+
+
 def solve_with_wake(lat: Lattice, v_inf: np.ndarray, wake_grids, device: str,
                     cache: SteadyCache | None = None) -> tuple:
     """Bound circulation of a lattice at rest with a steady wake of given shape.
@@ -185,12 +213,9 @@ def solve_with_wake(lat: Lattice, v_inf: np.ndarray, wake_grids, device: str,
     wake : Wake
         The wake with its circulation.
     """
-    a_bound = normalwash_matrix(lat.collocation, lat.normals, lat.rings, lat.symmetry,
-                                lat.core_radius, device)
-    a_wake = normalwash_matrix(lat.collocation, lat.normals, wake_grids, lat.symmetry,
-                               lat.core_radius, device)
     shapes = [(w.shape[0] - 1, w.shape[1] - 1) for w in wake_grids]
     kutta = kutta_columns(lat, shapes)
+    a_bound, a_wake = _bound_and_wake_aic(lat, wake_grids, device)
     # + A_w K, in place (a fresh array): every wake ring of a column onto its trailing-edge ring,
     # the trailing-edge rings of a surface being consecutive columns (a slice, not a gather)
     matrix = a_bound
@@ -289,9 +314,15 @@ def solve_steady(lat: Lattice, velocity: float, alpha_deg: float, density: float
         gamma, wake = solve_with_wake(lat, v_inf, steady_wake(lat, v_inf), device, cache)
         sets = segment_sets(lat, gamma, wake, device)
         mid = np.concatenate([_forces.segment_midpoints(r) for r in lat.rings])
-        vel = _device.vec3(np.broadcast_to(v_inf, mid.shape), device)
-        _forces.add_velocity(vel, _device.vec3(mid, device), sets, lat, device)
-        vertex_forces = _forces.bound_forces(lat, sets[0], None, vel, density, device)
+        # the local velocity where a segment carries circulation: the trailing edge's segments
+        # carry none in a steady flow (nor the root's chordwise ones on the symmetry plane)
+        loaded = np.flatnonzero(sets[0].gamma.numpy())
+        local = _device.vec3(np.broadcast_to(v_inf, (loaded.size, 3)), device)
+        _forces.add_velocity(local, _device.vec3(mid[loaded], device), sets, lat, device)
+        vel = np.broadcast_to(v_inf, mid.shape).copy()
+        vel[loaded] = local.numpy()
+        vertex_forces = _forces.bound_forces(lat, sets[0], None, _device.vec3(vel, device),
+                                             density, device)
     point = np.asarray(moment_point, dtype=np.float64)
     force, moment = _forces.totals(lat, vertex_forces, point)
     a = np.radians(alpha_deg)
