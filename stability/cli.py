@@ -127,16 +127,19 @@ STATIC_SPEEDS = [10.0, 20.0, 30.0, 40.0, 50.0, 55.0, 60.0, 70.0]
 
 def static_sweep(wing, speeds, alpha_deg: float, density: float = 1.225, gravity: bool = False,
                  progress: bool = True, label: str = "") -> list:
-    """Static aeroelastic equilibria over ``speeds`` (m/s), each started from the previous one."""
+    """Static aeroelastic equilibria over ``speeds`` (m/s), each started from the previous one
+    (its shape, and its influence factors as the preconditioner of the first solves)."""
     from tqdm import tqdm
+
+    import aerowarp
 
     from .static import static_equilibrium
 
-    out, eq = [], None
+    out, eq, cache = [], None, aerowarp.SteadyCache(warm_start=True)
     bar = tqdm(speeds, desc=label or wing.name, unit="speed", disable=not progress, leave=False)
     for v in bar:
         eq = static_equilibrium(wing, velocity=v, density=density, alpha_deg=alpha_deg,
-                                gravity=gravity, initial=eq)
+                                gravity=gravity, initial=eq, cache=cache)
         out.append(eq)
         bar.set_postfix_str(f"{v:g} m/s: tip z {eq.tip_displacement[2]:.4f} m, {eq.iterations} its")
     return out

@@ -203,6 +203,7 @@ def static_equilibrium(
     initial: StaticEquilibrium | None = None,
     device: str = "cpu",
     memory: int = 5,
+    cache: aerowarp.SteadyCache | None = None,
 ) -> StaticEquilibrium:
     """Static aeroelastic equilibrium of a wing in a uniform stream along +x.
 
@@ -219,6 +220,9 @@ def static_equilibrium(
     initial : an equilibrium of the same wing and angle to start from (a speed sweep).
     device : Warp device of the aerodynamics ("cpu", "cuda:0").
     memory : number of past iterations Anderson's acceleration combines (0: plain fixed point).
+    cache : the influence factors to start from, and to leave for the next solve: a sweep passes
+        one ``aerowarp.SteadyCache(warm_start=True)`` from speed to speed and factors the
+        influence matrix once instead of once a speed. By default the solve's own.
 
     Raises
     ------
@@ -228,11 +232,11 @@ def static_equilibrium(
     _check_conditions(velocity, density, alpha_deg)
     with aerowarp.blas_threads(device):     # once for all the iterations' solves
         return _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_iter,
-                                   initial, device, memory)
+                                   initial, device, memory, cache)
 
 
 def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_iter, initial,
-                        device, memory) -> StaticEquilibrium:
+                        device, memory, cache) -> StaticEquilibrium:
     beam, strips, coarse = _pitched_model(wing, alpha_deg)
     extra = st.Loads(gravity=GRAVITY) if gravity else st.Loads()
     free = beam.free_dofs
@@ -248,7 +252,8 @@ def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_it
     targets: list[np.ndarray] = []
     updates: list[np.ndarray] = []
     # the influence factors of one iteration precondition the next, from its circulation
-    cache = aerowarp.SteadyCache(warm_start=True)
+    if cache is None:
+        cache = aerowarp.SteadyCache(warm_start=True)
     for it in range(1, max_iter + 1):
         t0 = time.perf_counter()
         on_coarse = it == 1 and coarse is not None

@@ -74,6 +74,21 @@ def test_coarse_first_iteration_leaves_the_equilibrium():
     np.testing.assert_allclose(eq.lift, again.lift, rtol=1e-8)
 
 
+def test_sweep_shares_the_influence_factors():
+    """A sweep passes one SteadyCache from speed to speed: the equilibria are those of separate
+    solves from the same starts (to round-off of the 1e-13 linear solves), with the influence
+    matrix factored once for the whole sweep instead of once a speed."""
+    wing = stability.cases.pazy(skin=True, n_span=30)
+    cache = aerowarp.SteadyCache(warm_start=True)
+    shared = own = None
+    for v in (20.0, 45.0, 70.0):
+        shared = stability.static_equilibrium(wing, v, alpha_deg=5.0, initial=shared, cache=cache)
+        own = stability.static_equilibrium(wing, v, alpha_deg=5.0, initial=own)
+        np.testing.assert_allclose(shared.beam_state.q, own.beam_state.q, rtol=0,
+                                   atol=1e-9 * np.abs(own.beam_state.q).max())
+    assert cache.factorisations == 1
+
+
 def test_rigid_wing_reproduces_the_steady_vlm():
     """A very stiff beam: the coupled solution is the plain UVLM on the pitched lattice."""
     soft = stability.cases.pazy(skin=True, n_span=20)
