@@ -134,6 +134,10 @@ def _anderson(targets: list[np.ndarray], updates: list[np.ndarray]) -> np.ndarra
     return targets[-1] + d_tgt @ coef
 
 
+#: Largest section incidence (deg) the attached-flow vortex lattice is taken to be valid for.
+MAX_INCIDENCE_DEG = 15.0
+
+
 def _check_conditions(velocity: float, density: float, alpha_deg: float) -> None:
     if not (np.isfinite(velocity) and velocity > 0):
         raise ValueError(f"velocity must be positive (m/s), got {velocity}")
@@ -141,9 +145,25 @@ def _check_conditions(velocity: float, density: float, alpha_deg: float) -> None
         raise ValueError(f"density must be positive (kg/m^3), got {density}")
     if not np.isfinite(alpha_deg):
         raise ValueError(f"alpha_deg must be finite, got {alpha_deg}")
-    if abs(alpha_deg) > 15.0:
+    if abs(alpha_deg) > MAX_INCIDENCE_DEG:
         warnings.warn(f"alpha_deg = {alpha_deg}: potential flow with an attached, flat wake is not "
                       "valid for such angles (stall)", stacklevel=3)
+
+
+def section_incidence_deg(lattice: aerowarp.Lattice) -> np.ndarray:
+    """Geometric incidence (deg, nose up) of each chordwise strip line of each surface to the
+    free stream (+x): the angle from the stream to the chord line (leading to trailing edge),
+    both projected on the plane normal to the local span direction. (N + 1,) per surface,
+    concatenated."""
+    out = []
+    for v in lattice.surfaces:
+        chord = v[-1] - v[0]
+        span = np.gradient(0.5 * (v[0] + v[-1]), axis=0)
+        span /= np.linalg.norm(span, axis=1, keepdims=True)
+        stream = np.array([1.0, 0.0, 0.0]) - span[:, :1] * span      # +x minus its span part
+        out.append(np.degrees(np.arctan2(np.sum(np.cross(stream, chord) * span, axis=1),
+                                         np.sum(stream * chord, axis=1))))
+    return np.concatenate(out)
 
 
 def _strips(wing: WingModel, beam: st.Beam) -> StripMap:
@@ -190,6 +210,23 @@ def aero_loads(wing: WingModel, strips: StripMap, state: st.BeamState | None, ve
                                 device=device, cache=cache)
     loads = strips.nodal_loads(state, sol.vertex_forces[0])
     return lattice, sol, loads
+
+
+def _structural_solve(beam: st.Beam, loads: st.Loads, start: st.BeamState,
+                      settled: st.BeamState | None) -> st.BeamState:
+    """The beam's equilibrium under ``loads``: Newton from ``start``, the shape the loads were
+    computed on; where that fails, from ``settled``, the last equilibrium (a combination of shapes
+    is in equilibrium with no loads, and from one the Pazy wing's beam at 70 m/s from rest failed
+    at every load step). From ``start`` first because a start in equilibrium to the beam's
+    round-off floor (1e-13 EA) may return after no Newton step at all, and the coupling's late
+    updates then stall at that floor."""
+    try:
+        return st.solve_static(beam, loads=loads, initial=start)
+    except st.ConvergenceError:
+        if settled is None or settled is start:
+            raise
+        log.info("structural solve from the combined shape failed; from the last equilibrium")
+        return st.solve_static(beam, loads=loads, initial=settled)
 
 
 def static_equilibrium(
@@ -247,6 +284,7 @@ def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_it
         coarse = None       # a nearby start: every iteration on the lattice itself
     else:
         state = None
+    settled = state         # the last structural equilibrium
     timings = {"aero": 0.0, "structure": 0.0}
     history: list[float] = []
     targets: list[np.ndarray] = []
@@ -257,15 +295,22 @@ def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_it
     for it in range(1, max_iter + 1):
         t0 = time.perf_counter()
         on_coarse = it == 1 and coarse is not None
-        if on_coarse:
-            aero = aero_loads(wing, coarse, state, velocity, density, device)[2]
-        else:
-            lattice, sol, aero = aero_loads(wing, strips, state, velocity, density, device, cache)
+        try:
+            if on_coarse:
+                aero = aero_loads(wing, coarse, state, velocity, density, device)[2]
+            else:
+                lattice, sol, aero = aero_loads(wing, strips, state, velocity, density, device, cache)
+        except ValueError as err:       # an iterate's lattice through the symmetry plane
+            if state is None:
+                raise
+            raise AeroelasticConvergenceError(
+                f"coupled iteration diverges at {velocity} m/s: the shape of iteration {it} is no "
+                f"lattice ({err})", history) from err
         t1 = time.perf_counter()
         loads = aero + extra
         start = state if state is not None else st.BeamState.undeformed(beam)
         try:
-            target = st.solve_static(beam, loads=loads, initial=start)
+            target = _structural_solve(beam, loads, start, settled)
         except st.ConvergenceError as err:
             raise AeroelasticConvergenceError(
                 f"structural solve failed in coupling iteration {it} at {velocity} m/s", history
@@ -273,6 +318,7 @@ def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_it
         t2 = time.perf_counter()
         timings["aero"] += t1 - t0
         timings["structure"] += t2 - t1
+        settled = target
         update = target.q[free] - start.q[free]
         size = max(np.abs(target.q[free]).max(), 1e-12)
         history.append(float(np.abs(update).max() / size))
@@ -295,6 +341,12 @@ def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_it
     # (so the clamp reaction balances them exactly), the lattice and circulation those of the
     # shape the loads were computed on, within tol of it
     state = st.BeamState(beam, target.q, loads=loads, residual_history=target.residual_history)
+    incidence = section_incidence_deg(lattice)
+    if np.abs(incidence).max() > MAX_INCIDENCE_DEG:
+        j = int(np.argmax(np.abs(incidence)))
+        warnings.warn(f"at {velocity} m/s the equilibrium's sections meet the stream at up to "
+                      f"{incidence[j]:.1f} deg (strip line {j}): potential flow with an attached, "
+                      "flat wake is not valid for such angles (stall)", stacklevel=3)
     root_force, root_moment = st.assembler(beam).reactions(state.q, state.loads)
     tip = beam.tip_node
     lift = float(sol.force[2])

@@ -74,6 +74,18 @@ def test_coarse_first_iteration_leaves_the_equilibrium():
     np.testing.assert_allclose(eq.lift, again.lift, rtol=1e-8)
 
 
+def test_from_rest_where_a_combined_shape_defeats_the_beam():
+    """Pazy, N = 60, 70 m/s from rest: the beam's Newton from the shape Anderson combined in the
+    fourth coupling iteration fails at every load step; the solve then takes it from the last
+    structural equilibrium and reaches the equilibrium a start from 65 m/s finds."""
+    wing = stability.cases.pazy(skin=True)
+    eq = stability.static_equilibrium(wing, velocity=70.0, alpha_deg=5.0)
+    near = stability.static_equilibrium(wing, velocity=65.0, alpha_deg=5.0)
+    again = stability.static_equilibrium(wing, velocity=70.0, alpha_deg=5.0, initial=near)
+    np.testing.assert_allclose(eq.beam_state.q, again.beam_state.q, rtol=0,
+                               atol=1e-6 * np.abs(again.beam_state.q).max())
+
+
 def test_sweep_shares_the_influence_factors():
     """A sweep passes one SteadyCache from speed to speed: the equilibria are those of separate
     solves from the same starts (to round-off of the 1e-13 linear solves), with the influence
@@ -234,11 +246,28 @@ def test_bad_input():
 
 
 def test_divergence_is_reported_with_history():
-    """An elastic axis far aft of the aerodynamic centre diverges statically at low speed."""
+    """An elastic axis far aft of the aerodynamic centre: past its divergence speed the coupled
+    iteration wanders until its shape folds through the symmetry plane, a clear error with the
+    history (not the lattice's ValueError)."""
     wing = stability.cases.pazy(skin=True, n_span=30).replace(elastic_axis=0.95)
-    with pytest.raises(stability.AeroelasticConvergenceError) as err:
-        stability.static_equilibrium(wing, velocity=70.0, alpha_deg=5.0, max_iter=40)
+    with pytest.raises(stability.AeroelasticConvergenceError, match="diverges") as err:
+        stability.static_equilibrium(wing, velocity=90.0, alpha_deg=5.0, max_iter=40)
     assert len(err.value.history) >= 2
+
+
+def test_section_incidence_and_its_validity_warning():
+    """The incidence of the strips of the rigid pitched wing is the root pitch; an equilibrium
+    whose sections twist beyond 15 deg is returned with a warning. The aft elastic axis at
+    60 m/s: no linear divergence stops the nonlinear wing, which bends up to a large-deflection
+    equilibrium with its mid-span sections at 15.9 deg."""
+    wing = stability.cases.pazy(skin=True, n_span=30)
+    strips = stability.static._strips(wing, wing.pitched_beam(7.0))
+    rigid = aerowarp.Lattice.from_grid(strips.vertices(None), symmetry=True)
+    np.testing.assert_allclose(stability.static.section_incidence_deg(rigid), 7.0, atol=1e-12)
+    aft = wing.replace(elastic_axis=0.95)
+    with pytest.warns(UserWarning, match="sections meet the stream at up to 15.9 deg"):
+        eq = stability.static_equilibrium(aft, velocity=60.0, alpha_deg=5.0, max_iter=40)
+    assert eq.history[-1] <= 1e-7
 
 
 def test_equilibrium_plot(tmp_path):
