@@ -16,7 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
-__all__ = ["Lattice", "ring_vertices", "collocation_points", "panel_normals"]
+__all__ = ["Lattice", "SymmetryPlaneError", "ring_vertices", "collocation_points", "panel_normals"]
 
 #: Default vortex-core cut-off radius (m): inside it a segment induces nothing.
 DEFAULT_CORE_RADIUS = 1e-9
@@ -97,6 +97,10 @@ def _validate_grid(grid, k: int) -> np.ndarray:
     return grid
 
 
+class SymmetryPlaneError(ValueError):
+    """A surface of a lattice with a symmetry plane reaches across it (a vertex at y < 0)."""
+
+
 @dataclass(frozen=True)
 class Lattice:
     """One or more lifting surfaces as vertex grids in the G frame.
@@ -131,7 +135,7 @@ class Lattice:
         if self.symmetry:
             for k, g in enumerate(grids):
                 if np.any(g[..., 1] < -1e-12):
-                    raise ValueError(
+                    raise SymmetryPlaneError(
                         f"surface {k}: with symmetry=True every vertex must have y >= 0"
                     )
 

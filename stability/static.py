@@ -300,7 +300,7 @@ def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_it
                 aero = aero_loads(wing, coarse, state, velocity, density, device)[2]
             else:
                 lattice, sol, aero = aero_loads(wing, strips, state, velocity, density, device, cache)
-        except ValueError as err:       # an iterate's lattice through the symmetry plane
+        except aerowarp.lattice.SymmetryPlaneError as err:  # an iterate folded through the root
             if state is None:
                 raise
             raise AeroelasticConvergenceError(
