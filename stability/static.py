@@ -136,6 +136,7 @@ def _anderson(targets: list[np.ndarray], updates: list[np.ndarray]) -> np.ndarra
 
 #: Largest section incidence (deg) the attached-flow vortex lattice is taken to be valid for.
 MAX_INCIDENCE_DEG = 15.0
+_STALL = "potential flow with an attached, flat wake is not valid for such angles (stall)"
 
 
 def _check_conditions(velocity: float, density: float, alpha_deg: float) -> None:
@@ -146,8 +147,7 @@ def _check_conditions(velocity: float, density: float, alpha_deg: float) -> None
     if not np.isfinite(alpha_deg):
         raise ValueError(f"alpha_deg must be finite, got {alpha_deg}")
     if abs(alpha_deg) > MAX_INCIDENCE_DEG:
-        warnings.warn(f"alpha_deg = {alpha_deg}: potential flow with an attached, flat wake is not "
-                      "valid for such angles (stall)", stacklevel=3)
+        warnings.warn(f"alpha_deg = {alpha_deg}: {_STALL}", stacklevel=3)
 
 
 def section_incidence_deg(lattice: aerowarp.Lattice) -> np.ndarray:
@@ -345,8 +345,7 @@ def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_it
     if np.abs(incidence).max() > MAX_INCIDENCE_DEG:
         j = int(np.argmax(np.abs(incidence)))
         warnings.warn(f"at {velocity} m/s the equilibrium's sections meet the stream at up to "
-                      f"{incidence[j]:.1f} deg (strip line {j}): potential flow with an attached, "
-                      "flat wake is not valid for such angles (stall)", stacklevel=3)
+                      f"{incidence[j]:.1f} deg (strip line {j}): {_STALL}", stacklevel=3)
     root_force, root_moment = st.assembler(beam).reactions(state.q, state.loads)
     tip = beam.tip_node
     lift = float(sol.force[2])
