@@ -4,11 +4,13 @@ Stands alone: it never imports ``aerowarp`` or ``stability``.
 """
 
 from .assembly import Assembled, Assembler, assembler
-from .beam import Beam
+from .beam import Beam, shape_functions
 from .dynamic import GeneralizedAlpha, mechanical_energy
-from .exceptions import ConvergenceError, ShapeError
+from .exceptions import ConvergenceError, EvaluationError, ShapeError, SingularMatrixError
+from .kinematics import rotated_jacobian, rotated_work_hessian, rotation_derivative
 from .loads import Loads
 from .modal import Modes, classify, eigenmodes, linear_matrices, mac, modes, track
+from .rotation import crv_compose, crv_rescale, crv_to_matrix, matrix_to_crv, skew
 from .sections import LumpedMass, section_mass, section_stiffness
 from .state import BeamState
 from .pazy import pazy_beam
@@ -16,6 +18,10 @@ from .static import solve_static
 
 __all__ = [
     "Assembled", "Assembler", "assembler",
-    "Beam", "BeamState", "GeneralizedAlpha", "mechanical_energy", "ConvergenceError", "ShapeError", "Loads", "LumpedMass",
-    "Modes", "classify", "eigenmodes", "linear_matrices", "mac", "modes", "track", "pazy_beam", "section_mass", "section_stiffness", "solve_static",
+    "Beam", "BeamState", "GeneralizedAlpha", "mechanical_energy", "Loads", "LumpedMass",
+    "ConvergenceError", "EvaluationError", "ShapeError", "SingularMatrixError",
+    "Modes", "classify", "eigenmodes", "linear_matrices", "mac", "modes", "track", "pazy_beam",
+    "section_mass", "section_stiffness", "solve_static", "shape_functions",
+    "skew", "crv_to_matrix", "matrix_to_crv", "crv_rescale", "crv_compose",
+    "rotated_jacobian", "rotated_work_hessian", "rotation_derivative",
 ]

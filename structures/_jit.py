@@ -3,7 +3,7 @@
 The CasADi virtual machine evaluates the element functions correctly everywhere; where a C compiler
 is found, the same functions are also generated as C, compiled once (``-O1``) into
 ``$AEROWARP_CACHE`` (default ``~/.cache/aerowarp``) and loaded as CasADi externals, which evaluate
-6 to 14 times faster. The cache key is a hash of the generated source, so a change of the
+several times faster (measured ratios in ``docs/beam.md``). The cache key is a hash of the generated source, so a change of the
 equations or of CasADi compiles anew. ``AEROWARP_JIT=0`` turns this off.
 """
 

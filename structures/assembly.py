@@ -22,7 +22,7 @@ import scipy.sparse as sp
 from ._element import BeamFunctions, element_functions, element_layout, node_functions, node_layout
 from ._jit import compiled
 from .beam import Beam
-from .exceptions import ShapeError
+from .exceptions import EvaluationError, ShapeError
 from .loads import Loads
 
 __all__ = ["Assembler", "assembler", "Assembled"]
@@ -140,7 +140,7 @@ class _Workspace:
         buffer, call, outs, _ = self._bound[name]
         call()
         if buffer.ret() != 0:
-            raise RuntimeError(f"evaluation of the {name} beam function failed (code {buffer.ret()})")
+            raise EvaluationError(f"evaluation of the {name} beam function failed (code {buffer.ret()})")
         return outs
 
 
@@ -326,7 +326,7 @@ class Assembler:
     def dynamic_residual(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                          loads: Loads | None) -> tuple[np.ndarray, np.ndarray]:
         """The residual of :meth:`dynamic` (bit for bit) and the inertia force ``M qdd`` on the
-        free dofs, (n_free,) each, without the tangents: about a sixth of the work."""
+        free dofs, (n_free,) each, without the tangents (a fraction of the work: ``docs/beam.md``)."""
         self._check(q=q, qd=qd, qdd=qdd)
         res = (loads or Loads()).resolved(self.beam)
         el, nd = self._evaluate("dynamic_residual", q, qd, qdd, res)

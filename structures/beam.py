@@ -7,26 +7,46 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._rotation import crv_to_matrix, matrix_to_crv
+from .rotation import crv_to_matrix, matrix_to_crv
 from ._validate import as_array, check_finite, check_symmetric
 from .exceptions import ShapeError
 from .sections import LumpedMass, section_mass, section_stiffness
 
-__all__ = ["Beam"]
+__all__ = ["Beam", "shape_functions"]
 
 
-def _shape_functions(n_nodes: int, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Lagrange shape functions on [-1, 1] with equally spaced nodes; (n_points, n_nodes) each."""
-    xi = np.atleast_1d(xi)
-    if n_nodes == 2:
+def shape_functions(element_nodes: int, xi) -> tuple[np.ndarray, np.ndarray]:
+    """Lagrange shape functions of a beam element and their derivatives in ``xi``.
+
+    The element's nodes are equally spaced on the parameter interval [-1, 1] (first node at -1,
+    last at +1), as in :class:`Beam` (``Beam.elements`` lists them in that order).
+
+    Parameters
+    ----------
+    element_nodes : int
+        Nodes per element, 2 (linear) or 3 (quadratic).
+    xi : float or (n_points,) array_like
+        Points in the element's parameter, dimensionless, in [-1, 1].
+
+    Returns
+    -------
+    N, dN_dxi : (n_points, element_nodes) ndarray
+        The shape functions at the points, and their derivatives with respect to ``xi``
+        (divide by the Jacobian ``|dx0/dxi|``, m, for derivatives along the arc length).
+    """
+    xi = np.atleast_1d(np.asarray(xi, dtype=float))
+    if element_nodes == 2:
         n = np.column_stack([(1 - xi) / 2, (1 + xi) / 2])
         dn = np.column_stack([-0.5 * np.ones_like(xi), 0.5 * np.ones_like(xi)])
-    elif n_nodes == 3:
+    elif element_nodes == 3:
         n = np.column_stack([xi * (xi - 1) / 2, 1 - xi**2, xi * (xi + 1) / 2])
         dn = np.column_stack([xi - 0.5, -2 * xi, xi + 0.5])
-    else:  # pragma: no cover - guarded in Beam.__post_init__
-        raise ValueError(f"elements have 2 or 3 nodes, got {n_nodes}")
+    else:
+        raise ValueError(f"elements have 2 or 3 nodes, got {element_nodes}")
     return n, dn
+
+
+_shape_functions = shape_functions  # deprecated private alias, kept until its last importers move
 
 
 def _as_section_stack(value, n_elements: int, name: str) -> np.ndarray:
@@ -234,7 +254,7 @@ class Beam:
         """Undeformed section frames C_GB0 at the nodes, (n_nodes, 3, 3), columns e1, e2, e3."""
         tangent = np.zeros((self.n_nodes, 3))
         xi_nodes = np.linspace(-1, 1, self.element_nodes)
-        _, dn = _shape_functions(self.element_nodes, xi_nodes)
+        _, dn = shape_functions(self.element_nodes, xi_nodes)
         for conn in self.elements:
             d = dn @ self.nodes[conn]
             tangent[conn] += d / np.linalg.norm(d, axis=1, keepdims=True)
@@ -255,7 +275,7 @@ class Beam:
         out = {"n_gk": n_gk, "n_gm": n_gm}
         for tag, ng in (("k", n_gk), ("m", n_gm)):
             xi, w = np.polynomial.legendre.leggauss(ng)
-            n, dn = _shape_functions(k, xi)
+            n, dn = shape_functions(k, xi)
             N = np.zeros((self.n_elements, ng, k))
             dNds = np.zeros((self.n_elements, ng, k))
             wds = np.zeros((self.n_elements, ng))

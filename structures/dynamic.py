@@ -24,7 +24,7 @@ import scipy.sparse.linalg as spla
 
 from .assembly import assembler
 from .beam import Beam
-from .exceptions import ConvergenceError
+from .exceptions import ConvergenceError, SingularMatrixError
 from .loads import Loads
 from .state import BeamState
 
@@ -144,7 +144,11 @@ class GeneralizedAlpha:
             S.eliminate_zeros()
         else:
             S = M + c_damping * C + c_stiffness * K
-        return r, M @ qdd[self.beam.free_dofs], spla.splu(S.tocsc())
+        try:
+            lu = spla.splu(S.tocsc())
+        except RuntimeError as err:  # SuperLU's "Factor is exactly singular"
+            raise SingularMatrixError(f"the iteration matrix is singular ({err})") from err
+        return r, M @ qdd[self.beam.free_dofs], lu
 
     def _residual_only(self, q, qd, qdd, loads):
         r, inertia = assembler(self.beam).dynamic_residual(q, qd, qdd, loads)
@@ -199,6 +203,13 @@ class GeneralizedAlpha:
         floor = 1e-14 * float(np.abs(self.beam.stiffness[:, :3, :3]).max())
         weights = (gamma * h * c, beta * h * h * c)
 
+        def linearised(q1, v1, x):
+            try:
+                return self._linearised(q1, v1, x, loads, *weights)
+            except SingularMatrixError as err:
+                raise SingularMatrixError(f"generalised-alpha step at t = {state.time + h:.6g} s: {err}",
+                                          history) from err
+
         def converged(r, inertia) -> bool:
             norm = float(np.abs(r).max())
             history.append(norm)
@@ -212,7 +223,7 @@ class GeneralizedAlpha:
         for _ in range(self.max_iter):
             q1, v1, a1 = kinematics(x)
             if lu is None or newton:
-                r, inertia, lu = self._linearised(q1, v1, x, loads, *weights)
+                r, inertia, lu = linearised(q1, v1, x)
                 built = True
             else:
                 r, inertia = self._residual_only(q1, v1, x, loads)
@@ -230,7 +241,7 @@ class GeneralizedAlpha:
                 if kept:
                     x, norm = previous
                     q1, v1, _ = kinematics(x)
-                r, inertia, lu = self._linearised(q1, v1, x, loads, *weights)
+                r, inertia, lu = linearised(q1, v1, x)
                 built = True
             kept = not built
             previous = (x, norm)
@@ -243,7 +254,7 @@ class GeneralizedAlpha:
         x = start
         for _ in range(self.max_iter):
             q1, v1, a1 = kinematics(x)
-            r, inertia, lu = self._linearised(q1, v1, x, loads, *weights)
+            r, inertia, lu = linearised(q1, v1, x)
             if converged(r, inertia):
                 return self._result(state, loads, lu, q1, v1, x, a1, history)
             norm, dx, t = history[-1], lu.solve(-r), 1.0

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-__all__ = ["ConvergenceError", "ShapeError"]
+import numpy as np
+
+__all__ = ["ConvergenceError", "EvaluationError", "ShapeError", "SingularMatrixError"]
 
 
 class ShapeError(ValueError):
@@ -10,7 +12,15 @@ class ShapeError(ValueError):
 
 
 class ConvergenceError(RuntimeError):
-    """A nonlinear solve did not converge.
+    """A nonlinear solve (or an iterative eigen-solve) did not converge.
+
+    Parameters
+    ----------
+    message : str
+        What failed, and where (load factor, time).
+    history : list of float, optional
+        The residual norms of the iterations tried, in order (none for a solve that keeps no
+        history); the last few are appended to the message.
 
     Attributes
     ----------
@@ -24,3 +34,17 @@ class ConvergenceError(RuntimeError):
             tail = ", ".join(f"{r:.3e}" for r in self.history[-8:])
             message = f"{message} (last residual norms: {tail})"
         super().__init__(message)
+
+
+class SingularMatrixError(ConvergenceError, np.linalg.LinAlgError):
+    """A linear system of a solve is singular: the beam is a mechanism at that state (e.g. a
+    tangent that lost its stiffness), so the solve cannot go on.
+
+    A :class:`ConvergenceError` (with the residual history so far) and also a
+    ``numpy.linalg.LinAlgError``, the error SciPy's dense solvers raise for singular systems,
+    so that either ``except`` catches it.
+    """
+
+
+class EvaluationError(RuntimeError):
+    """A compiled CasADi function of the beam equations returned an error code."""

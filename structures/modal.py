@@ -11,6 +11,7 @@ import scipy.sparse.linalg as spla
 
 from .assembly import assembler
 from .beam import Beam
+from .exceptions import ConvergenceError, SingularMatrixError
 from .state import BeamState
 
 __all__ = ["Modes", "modes", "eigenmodes", "linear_matrices", "mac", "track", "classify"]
@@ -79,17 +80,27 @@ def eigenmodes(M, K, n_modes: int):
     symmetric = asym <= 1e-10 * abs(K).max()
     if n <= (_DENSE_LIMIT if symmetric else _DENSE_LIMIT_NONSYMMETRIC):
         Md, Kd = M.toarray(), K.toarray()
-        if symmetric:
-            try:
-                mu, vec = sla.eigh(Md, Kd)
-            except np.linalg.LinAlgError:
+        try:
+            if symmetric:
+                try:
+                    mu, vec = sla.eigh(Md, Kd)
+                except np.linalg.LinAlgError:  # K not positive definite: the general solver
+                    mu, vec = sla.eig(Md, Kd)
+            else:
                 mu, vec = sla.eig(Md, Kd)
-        else:
-            mu, vec = sla.eig(Md, Kd)
+        except np.linalg.LinAlgError as err:
+            raise ConvergenceError(f"the dense eigen-solve of {n} dofs did not converge ({err})") from err
     else:
-        lu = spla.splu(K.tocsc())
+        try:
+            lu = spla.splu(K.tocsc())
+        except RuntimeError as err:  # SuperLU's "Factor is exactly singular"
+            raise SingularMatrixError(f"the tangent stiffness ({n} dofs) is singular ({err})") from err
         op = spla.LinearOperator((n, n), matvec=lambda x: lu.solve(M @ x), dtype=float)
-        mu, vec = spla.eigs(op, k=min(n_modes + 4, n - 2), which="LM")
+        try:
+            mu, vec = spla.eigs(op, k=min(n_modes + 4, n - 2), which="LM")
+        except spla.ArpackNoConvergence as err:
+            raise ConvergenceError(f"ARPACK found {len(err.eigenvalues)} of {min(n_modes + 4, n - 2)} "
+                                   f"eigenvalues of {n} dofs ({err})") from err
     mu = np.asarray(mu, dtype=complex)
     keep = np.abs(mu) > 1e-12 * np.abs(mu).max()
     order = np.argsort(-np.abs(mu[keep]))[:n_modes]

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._rotation import crv_to_matrix, matrix_to_crv
+from .rotation import crv_to_matrix, matrix_to_crv
 from .beam import Beam
 from .loads import Loads
 

@@ -1,4 +1,8 @@
-"""Nonlinear static solution: Newton with load stepping and a backtracking line search."""
+"""Nonlinear static solution: Newton with adaptive load stepping and a limit on the rotation per step.
+
+No line search: a step whose rotations exceed a bound is shortened, a load increment whose
+iterations diverge is halved (see :func:`newton` for why).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +11,7 @@ import logging
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ._rotation import crv_rescale
+from .rotation import crv_rescale
 from ._validate import as_array
 from .assembly import assembler
 from .beam import Beam
@@ -28,15 +32,44 @@ def _rescale(q: np.ndarray) -> np.ndarray:
 
 def newton(residual, q0: np.ndarray, free: np.ndarray, rtol: float, atol: float, dq_tol: float,
            max_iter: int, scale: float, max_rotation: float = 1.0):
-    """Newton iterations on ``residual(q) -> (r_free, K_free)`` with step control.
+    """Newton iterations on ``residual(q) -> (r_free, K_free)`` with a limit on the rotation.
 
     Full Newton steps, except that a step turning any node by more than ``max_rotation`` (rad) is
-    shortened to that. No line search on the residual norm: for beams stiff in extension a good
-    step often raises the axial residual by orders of magnitude before quadratic convergence sets
-    in. Divergence is detected instead (a non-finite residual, or one still above the first after
-    four iterations), and the caller cuts the load increment. Converged when
-    ``|r| <= atol + rtol * scale`` and the last increment is below ``dq_tol`` (infinity norms).
-    Returns ``(q, history, converged)``; never raises on non-convergence.
+    scaled down to that; after each step CRVs longer than pi are replaced by their equivalents.
+    No line search on the residual norm: for beams stiff in extension a good step often raises
+    the axial residual by orders of magnitude before quadratic convergence sets in. Divergence is
+    detected instead (a singular tangent, a non-finite step or residual, or a residual still
+    above the first after four iterations), and the caller cuts the load increment.
+
+    Parameters
+    ----------
+    residual : callable
+        ``residual(q) -> (r, K)``: the residual (n_free,) in N and N m, and its sparse tangent
+        (n_free, n_free), at the full dof vector ``q`` (n_dof,).
+    q0 : (n_dof,) ndarray
+        Start: displacements (m, G frame) and CRVs (rad, G frame), six per node.
+    free : (n_free,) int ndarray
+        Indices of the free dofs in ``q``.
+    rtol, atol : float
+        Residual tolerance ``atol + rtol * scale`` (infinity norm, N / N m). Converged when the
+        residual is within it and the last step is within ``dq_tol``.
+    dq_tol : float
+        Step tolerance (infinity norm, m / rad).
+    max_iter : int
+        Newton steps at most.
+    scale : float
+        Force scale of the relative tolerance, N.
+    max_rotation : float
+        Largest rotation of a node in one step, rad.
+
+    Returns
+    -------
+    q : (n_dof,) ndarray
+        The last iterate.
+    history : list of float
+        Residual infinity norms, from the start's.
+    converged : bool
+        Never raises on non-convergence: the caller decides.
     """
     q = q0.copy()
     r, K = residual(q)
@@ -83,6 +116,11 @@ def solve_static(
 ) -> BeamState:
     """Static equilibrium of a clamped beam under dead and follower loads.
 
+    Newton's method (:func:`newton`: full steps limited to 1 rad of rotation per node, no line
+    search) on load increments from the initial state's loads to the total; an increment whose
+    iterations fail (diverge, or reach ``max_iter``) is halved and retried, a converged one
+    doubles the next.
+
     Parameters
     ----------
     beam : the Beam.
@@ -96,7 +134,8 @@ def solve_static(
     n_load_steps : first number of load increments; failed increments are halved and
         successful ones grown, so this only sets the first step.
     rtol, atol : residual tolerance ``atol + rtol * |applied forces|`` (infinity norm, N / N m),
-        plus a round-off floor of 1e-13 times the largest axial/shear stiffness.
+        plus a round-off floor of 1e-13 times the largest axial/shear stiffness; the last Newton
+        step must also be below 1e-8 times the beam's size (m, rad).
     max_iter : Newton iterations per load increment.
     min_step : smallest load-factor increment before giving up.
 

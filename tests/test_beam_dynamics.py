@@ -218,3 +218,21 @@ def test_a_step_newton_cannot_take_converges_by_line_search():
     r, inertia = st.assembler(beam).dynamic_residual(new.q, new.qd, new.qdd, loads)
     tol = integ.rtol * max(2.0, np.abs(inertia).max()) + 1e-14 * np.abs(beam.stiffness[:, :3, :3]).max()
     assert np.abs(r).max() <= tol
+
+
+def test_singular_iteration_matrix_raises_a_specific_error():
+    """A massless beam whose damping cancels its stiffness in the iteration matrix
+    ``S = M + gamma h c (C + D) + beta h^2 c K`` (powers of two: S is exactly zero) stops the
+    step with a SingularMatrixError, which the coupled code catches as a ConvergenceError."""
+    import scipy.sparse as sp
+
+    beam = st.Beam.uniform(length=1.0, n_elements=2, EA=1e4, GA=1e4, GJ=1.0, EI_flap=1.0, EI_edge=1.0)
+    h = 2.0**-6
+    am, af, gamma, beta = st.GeneralizedAlpha(beam, dt=h, rho_inf=1.0).coefficients
+    _, _, K = st.linear_matrices(beam)
+    damping = sp.csr_matrix(-(beta * h / gamma) * K)
+    integ = st.GeneralizedAlpha(beam, dt=h, rho_inf=1.0, damping=damping)
+    s0 = integ.initial(st.BeamState.undeformed(beam))
+    with pytest.raises(st.SingularMatrixError, match=r"step at t = 0.015625 s: the iteration matrix is singular"):
+        integ.step(s0, st.Loads.at_node(beam, beam.tip_node, force=[0, 0, 1.0]))
+    assert issubclass(st.SingularMatrixError, st.ConvergenceError)

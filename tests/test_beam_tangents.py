@@ -258,8 +258,7 @@ def test_rotation_derivative_against_finite_differences():
     """``dE/dpsi`` per rotation (what the strip Jacobian applies to a strip's vertices) against
     central differences of the rotation matrix, and contracted with a vector it is
     ``rotated_jacobian``. Rotations from near zero (the Taylor branch) to near pi."""
-    from structures._rotation import crv_to_matrix
-    from structures.kinematics import rotated_jacobian, rotation_derivative
+    from structures import crv_to_matrix, rotated_jacobian, rotation_derivative
 
     rng = np.random.default_rng(21)
     directions = rng.standard_normal((6, 3))

@@ -423,3 +423,55 @@ def test_mismatched_state_and_dof_vectors_are_rejected():
 def test_unknown_keyword_arguments_are_rejected(call):
     with pytest.raises(TypeError, match="unexpected keyword argument"):
         call()
+
+
+# ----------------------------------------------------------------------------- public helpers
+@pytest.mark.parametrize("element_nodes", [2, 3])
+def test_shape_functions_interpolate_the_nodes(element_nodes):
+    """Lagrange functions: one at their own node and zero at the others, a partition of unity
+    whose derivatives sum to zero; the private name of earlier releases is the same function."""
+    from structures.beam import _shape_functions
+
+    nodes = np.linspace(-1.0, 1.0, element_nodes)
+    n, dn = st.shape_functions(element_nodes, nodes)
+    np.testing.assert_allclose(n, np.eye(element_nodes), rtol=0, atol=1e-15)
+    xi = np.linspace(-1.0, 1.0, 7)
+    n, dn = st.shape_functions(element_nodes, xi)
+    np.testing.assert_allclose(n.sum(axis=1), 1.0, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(dn.sum(axis=1), 0.0, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(n @ nodes, xi, rtol=0, atol=1e-15)  # isoparametric: x(xi) = xi
+    assert st.shape_functions(element_nodes, 0.5)[0].shape == (1, element_nodes)
+    assert _shape_functions is st.shape_functions
+    with pytest.raises(ValueError, match="elements have 2 or 3 nodes, got 4"):
+        st.shape_functions(4, xi)
+
+
+def test_rotation_functions_are_public_and_consistent():
+    """``crv_to_matrix`` and ``matrix_to_crv`` are inverse up to the principal branch, and the
+    private module of earlier releases re-exports the same functions."""
+    import structures._rotation as old
+
+    rng = np.random.default_rng(3)
+    axes = rng.standard_normal((5, 3))
+    psi = axes / np.linalg.norm(axes, axis=1, keepdims=True) * np.array([0.0, 1e-3, 1.0, 3.0, 3.1])[:, None]
+    rot = st.crv_to_matrix(psi)
+    np.testing.assert_allclose(rot @ np.swapaxes(rot, 1, 2), np.broadcast_to(np.eye(3), rot.shape), atol=1e-15)
+    np.testing.assert_allclose(st.matrix_to_crv(rot), psi, rtol=0, atol=1e-12)
+    long = psi[3] * (1.0 - 2.0 * np.pi / np.linalg.norm(psi[3]))  # the same rotation, |psi| > pi
+    np.testing.assert_allclose(st.crv_rescale(long), psi[3], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(st.crv_compose(psi[2], np.eye(3)), psi[2], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(st.skew(psi[2]) @ psi[4], np.cross(psi[2], psi[4]), rtol=0, atol=1e-15)
+    assert (old.crv_to_matrix, old.matrix_to_crv) == (st.crv_to_matrix, st.matrix_to_crv)
+
+
+def test_singular_tangent_raises_a_specific_error():
+    """A tangent with no stiffness (a mechanism) in the sparse eigen-solve is named as singular:
+    a ConvergenceError (so a RuntimeError) and a LinAlgError, whichever a caller catches."""
+    import scipy.sparse as sp
+
+    n = 700  # above the dense limit: the sparse factorisation meets the singular matrix
+    with pytest.raises(st.SingularMatrixError, match=r"tangent stiffness \(700 dofs\) is singular"):
+        st.eigenmodes(sp.eye(n), sp.csr_matrix((n, n)), 3)
+    assert issubclass(st.SingularMatrixError, st.ConvergenceError)
+    assert issubclass(st.SingularMatrixError, RuntimeError)
+    assert issubclass(st.SingularMatrixError, np.linalg.LinAlgError)
