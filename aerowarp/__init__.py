@@ -1,16 +1,20 @@
 """aerowarp: the unsteady vortex-lattice method on NVIDIA Warp, float64, CPU and GPU."""
 
 from ._device import blas_threads, cpu_threads
+from ._far_wake import check_far_wake
+from .exceptions import ConvergenceError, SymmetryPlaneError
 from .influence import (Wake, bound_aic, induced_velocity, normalwash_matrix, velocity_matrix,
                         wake_aic)
 from .gusts import (FrozenTurbulence, Gust, HarmonicGust, OneMinusCosineGust, SharpEdgedGust,
                     von_karman_psd, von_karman_turbulence)
-from .lattice import Lattice
-from .linear import LinearSystem, LinearUVLM, NormalwashDerivatives, normalwash_derivatives
+from .lattice import Lattice, collocation_vertex_map, ring_vertex_map
+from .linear import LinearSystem, LinearUVLM
+from .normalwash import NormalwashDerivatives, normalwash_derivatives
 from .steady import SteadyCache, SteadySolution, free_stream, solve_steady
 from .unsteady import UnsteadyFlow, UnsteadyForces, UnsteadySnapshot, UnsteadyState, step
 
 __all__ = [
+    "ConvergenceError",
     "FrozenTurbulence",
     "Gust",
     "HarmonicGust",
@@ -20,6 +24,7 @@ __all__ = [
     "NormalwashDerivatives",
     "OneMinusCosineGust",
     "SharpEdgedGust",
+    "SymmetryPlaneError",
     "UnsteadyFlow",
     "UnsteadyForces",
     "UnsteadySnapshot",
@@ -29,11 +34,14 @@ __all__ = [
     "Wake",
     "blas_threads",
     "bound_aic",
+    "check_far_wake",
+    "collocation_vertex_map",
     "cpu_threads",
     "free_stream",
     "induced_velocity",
     "normalwash_derivatives",
     "normalwash_matrix",
+    "ring_vertex_map",
     "solve_steady",
     "step",
     "velocity_matrix",

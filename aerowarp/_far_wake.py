@@ -32,7 +32,20 @@ from ._forces import SegmentSet
 
 
 def check_far_wake(ratio) -> None:
-    """The ``far_wake`` setting of a flow: None (exact) or a ratio in (0, 1]."""
+    """Validate a ``far_wake`` setting (:class:`aerowarp.UnsteadyFlow`), public as
+    ``aerowarp.check_far_wake`` for settings objects that pass it on.
+
+    Parameters
+    ----------
+    ratio : float or None
+        None (every wake ring summed) or the largest block diagonal over the block's distance
+        from the trailing edge, in (0, 1] (see :func:`far_wake_levels`).
+
+    Raises
+    ------
+    ValueError
+        If ``ratio`` is neither None nor in (0, 1].
+    """
     if ratio is not None and not (np.isfinite(ratio) and 0.0 < ratio <= 1.0):
         raise ValueError(f"far_wake must be in (0, 1] or None, got {ratio}")
 

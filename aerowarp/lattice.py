@@ -15,15 +15,31 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+import scipy.sparse as sp
 
-__all__ = ["Lattice", "SymmetryPlaneError", "ring_vertices", "collocation_points", "panel_normals"]
+from .exceptions import SymmetryPlaneError
+
+__all__ = ["Lattice", "SymmetryPlaneError", "ring_vertices", "ring_vertex_map",
+           "collocation_points", "collocation_vertex_map", "panel_normals"]
 
 #: Default vortex-core cut-off radius (m): inside it a segment induces nothing.
 DEFAULT_CORE_RADIUS = 1e-9
 
+#: The quarter-panel shift of the rings: ring row ``i < M`` is ``RING_WEIGHTS[0] X[i] +
+#: RING_WEIGHTS[1] X[i + 1]``, a quarter of panel ``i`` aft of vertex row ``i``.
+RING_WEIGHTS = (0.75, 0.25)
+#: The last ring row is ``TRAILING_RING_WEIGHTS[0] X[M] + TRAILING_RING_WEIGHTS[1] X[M - 1]``,
+#: a quarter of the last panel behind the trailing edge (the wake's first row sits on it).
+TRAILING_RING_WEIGHTS = (1.25, -0.25)
+#: The collocation point: ``COLLOCATION_WEIGHTS[0] X[i] + COLLOCATION_WEIGHTS[1] X[i + 1]``
+#: (the three-quarter chord) on both spanwise edges of the panel, averaged.
+COLLOCATION_WEIGHTS = (0.25, 0.75)
+
 
 def ring_vertices(vertices: np.ndarray) -> np.ndarray:
     """Vortex-ring corner points of one surface: the grid shifted a quarter panel aft.
+
+    The same linear map as :func:`ring_vertex_map` (bit for bit), on the coordinates.
 
     Parameters
     ----------
@@ -37,10 +53,41 @@ def ring_vertices(vertices: np.ndarray) -> np.ndarray:
         of vertex row ``i``; the last row lies a quarter of the last panel behind
         the trailing edge (Katz & Plotkin 2001, sec. 12.3).
     """
+    (lead, lag), (edge, before) = RING_WEIGHTS, TRAILING_RING_WEIGHTS
     rings = np.empty_like(vertices)
-    rings[:-1] = 0.75 * vertices[:-1] + 0.25 * vertices[1:]
-    rings[-1] = 1.25 * vertices[-1] - 0.25 * vertices[-2]
+    rings[:-1] = lead * vertices[:-1] + lag * vertices[1:]
+    rings[-1] = edge * vertices[-1] + before * vertices[-2]
     return rings
+
+
+def ring_vertex_map(m: int, n: int) -> sp.csr_matrix:
+    """The vertex-to-ring-vertex map of one surface of M x N panels, as a sparse matrix.
+
+    Parameters
+    ----------
+    m, n : int
+        Panels chordwise (M >= 1) and spanwise (N >= 1).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape ((M + 1)(N + 1), (M + 1)(N + 1))
+        ``R`` with ``ring_vertices(X).reshape(-1, 3) == R @ X.reshape(-1, 3)`` for any grid
+        ``X`` (M + 1, N + 1, 3): rows are ring vertices, columns vertices, both in the grid's
+        flat (i, j) order (row-major).  Its last block of N + 1 rows, ``R[M (N + 1):]``, is the
+        trailing-edge ring line; ``R.T`` carries loads at the ring vertices back to the
+        vertices with the same virtual work, ``(R x) . f = x . (R.T f)``.
+    """
+    if int(m) != m or int(n) != n or m < 1 or n < 1:
+        raise ValueError(f"m and n must be positive integers, got {m} and {n}")
+    m, n = int(m), int(n)
+    idx = np.arange((m + 1) * (n + 1)).reshape(m + 1, n + 1)
+    rows = np.concatenate([idx[:-1], idx[:-1], idx[-1:], idx[-1:]], axis=None)
+    cols = np.concatenate([idx[:-1], idx[1:], idx[-1:], idx[-2:-1]], axis=None)
+    vals = np.concatenate([np.full(m * (n + 1), RING_WEIGHTS[0]),
+                           np.full(m * (n + 1), RING_WEIGHTS[1]),
+                           np.full(n + 1, TRAILING_RING_WEIGHTS[0]),
+                           np.full(n + 1, TRAILING_RING_WEIGHTS[1])])
+    return sp.csr_matrix((vals, (rows, cols)), shape=((m + 1) * (n + 1),) * 2)
 
 
 def collocation_points(vertices: np.ndarray) -> np.ndarray:
@@ -56,8 +103,40 @@ def collocation_points(vertices: np.ndarray) -> np.ndarray:
     ndarray, shape (M, N, 3)
         Collocation points (m, G frame).
     """
-    three_quarter = 0.25 * vertices[:-1] + 0.75 * vertices[1:]
+    lead, lag = COLLOCATION_WEIGHTS
+    three_quarter = lead * vertices[:-1] + lag * vertices[1:]
     return 0.5 * (three_quarter[:, :-1] + three_quarter[:, 1:])
+
+
+def collocation_vertex_map(m: int, n: int) -> sp.csr_matrix:
+    """The vertex-to-collocation-point map of one surface of M x N panels, as a sparse matrix.
+
+    Parameters
+    ----------
+    m, n : int
+        Panels chordwise (M >= 1) and spanwise (N >= 1).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape (M N, (M + 1)(N + 1))
+        ``C`` with ``C @ X.reshape(-1, 3)`` the collocation points of a grid ``X`` (equal to
+        :func:`collocation_points` to rounding: the sums are ordered differently); rows are
+        panels, columns vertices, both in flat (i, j) order.  Used for quantities interpolated
+        from the vertices to the collocation points like the points themselves (velocities).
+    """
+    if int(m) != m or int(n) != n or m < 1 or n < 1:
+        raise ValueError(f"m and n must be positive integers, got {m} and {n}")
+    m, n = int(m), int(n)
+    idx = np.arange((m + 1) * (n + 1)).reshape(m + 1, n + 1)
+    p = np.arange(m * n)
+    rows, cols, vals = [], [], []
+    for di, weight in enumerate(COLLOCATION_WEIGHTS):
+        for dj in (0, 1):
+            rows.append(p)
+            cols.append(idx[di:di + m, dj:dj + n].ravel())
+            vals.append(np.full(m * n, 0.5 * weight))
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(m * n, (m + 1) * (n + 1)))
 
 
 def panel_normals(vertices: np.ndarray) -> np.ndarray:
@@ -95,10 +174,6 @@ def _validate_grid(grid, k: int) -> np.ndarray:
         raise ValueError(f"surface {k}: degenerate panel (zero diagonal cross product)")
     grid.setflags(write=False)
     return grid
-
-
-class SymmetryPlaneError(ValueError):
-    """A surface of a lattice with a symmetry plane reaches across it (a vertex at y < 0)."""
 
 
 @dataclass(frozen=True)

@@ -70,3 +70,31 @@ def test_invalid_lattices_raise():
         aerowarp.Lattice.rectangular(1.0, 1.0, 2, 2, core_radius=0.0)
     with pytest.raises(ValueError, match="spacing must be"):
         aerowarp.Lattice.rectangular(1.0, 1.0, 2, 2, spacing="log")
+
+
+@pytest.mark.parametrize("m, n", [(1, 1), (2, 3), (8, 30)])
+def test_ring_vertex_map_is_ring_vertices(m, n):
+    """The sparse ring map on a random grid is ring_vertices exactly (0 difference); its last
+    block row is the trailing-edge ring line; its transpose lumps ring loads to the vertices
+    with the same virtual work, (R x) . f = x . (R^T f), to rounding."""
+    rng = np.random.default_rng(m * 100 + n)
+    grid = rng.standard_normal((m + 1, n + 1, 3))
+    ring_map = aerowarp.ring_vertex_map(m, n)
+    assert ring_map.shape == ((m + 1) * (n + 1),) * 2 and ring_map.nnz == 2 * (m + 1) * (n + 1)
+    rings = aerowarp.lattice.ring_vertices(grid)
+    np.testing.assert_array_equal(ring_map @ grid.reshape(-1, 3), rings.reshape(-1, 3))
+    np.testing.assert_array_equal(ring_map[m * (n + 1):] @ grid.reshape(-1, 3), rings[-1])
+    loads = rng.standard_normal(((m + 1) * (n + 1), 3))
+    work_rings = np.sum((ring_map @ grid.reshape(-1, 3)) * loads)
+    work_vertices = np.sum(grid.reshape(-1, 3) * (ring_map.T @ loads))
+    assert abs(work_rings - work_vertices) <= 1e-13 * np.abs(grid).max() * np.abs(loads).sum()
+
+
+def test_collocation_vertex_map():
+    """The sparse collocation map is collocation_points to rounding (sums reordered)."""
+    grid = np.random.default_rng(5).standard_normal((4, 6, 3))
+    colloc = aerowarp.collocation_vertex_map(3, 5) @ grid.reshape(-1, 3)
+    np.testing.assert_allclose(colloc, aerowarp.lattice.collocation_points(grid).reshape(-1, 3),
+                               rtol=0, atol=1e-15 * np.abs(grid).max())
+    with pytest.raises(ValueError, match="positive integers"):
+        aerowarp.ring_vertex_map(0, 3)

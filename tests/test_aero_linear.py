@@ -87,7 +87,8 @@ def test_wake_vertex_jacobian_matches_central_differences():
 
 from aerowarp import _device, _forces
 from aerowarp.influence import segment_sets
-from aerowarp.linear import LinearUVLM, _target_terms
+from aerowarp.linear import LinearUVLM
+from aerowarp.normalwash import _target_terms
 from aerowarp.steady import solve_with_wake
 from _aero_helpers import harmonic_amplitude
 
@@ -480,7 +481,7 @@ def test_velocity_jacobian_kernel_variants_agree(device):
     """The atomic one-column-per-thread variant (used on GPUs) equals the plain one, 1e-13."""
     import warp as wp
     from aerowarp import _linear_kernels
-    from aerowarp.linear import _closed_ring_segments
+    from aerowarp.normalwash import _closed_ring_segments
     lat = _pazy_like(3, 4)
     rng = np.random.default_rng(2)
     pts = _device.vec3(rng.standard_normal((7, 3)) * 0.1 + [0.05, 0.3, 0.0], device)
