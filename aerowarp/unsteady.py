@@ -30,6 +30,7 @@ import warp as wp
 
 from . import _device, _forces, kernels
 from ._far_wake import FarWake, check_far_wake
+from .exceptions import ConvergenceError
 from .gusts import Gust
 from .influence import Wake
 from .lattice import Lattice, collocation_points, ring_vertices
@@ -289,7 +290,8 @@ class UnsteadyState:
         """The steady circulation with the wake as the wing sees it (``flow.far_wake``), from the
         exact one: ``M gamma = rhs - n . (v_far - v_exact)(gamma)`` by fixed point on the exact
         system's factors ``lu`` (the difference is a small fraction of the wake's normal wash,
-        so each iteration gains about three digits)."""
+        so each iteration gains about three digits).  Raises ConvergenceError with the changes
+        of the iterations if it has not settled to 1e-14 after ``max_iter`` of them."""
         lat = self.lattice
         dev = self.device
         shapes = [(int(g.shape[0]), int(g.shape[1])) for g in self._wake_gamma]
@@ -297,6 +299,7 @@ class UnsteadyState:
         offsets = np.cumsum([0] + [m * n for m, n in shapes])
         points = _device.vec3(lat.collocation, dev)
         rhs = -lat.normals @ np.asarray(self.flow.free_stream)
+        history = []
         for _ in range(max_iter):
             wake_gamma = gamma[kutta]
             for k, shape in enumerate(shapes):
@@ -311,8 +314,12 @@ class UnsteadyState:
             new = scipy.linalg.lu_solve(lu, rhs - correction)
             change = float(np.abs(new - gamma).max())
             gamma = new
+            history.append(change)
             if change <= 1e-14 * float(np.abs(gamma).max()):
                 break
+        else:
+            raise ConvergenceError(f"steady circulation with the far wake: no convergence in "
+                                   f"{max_iter} fixed-point iterations (max |change|)", history)
         wake_gamma = gamma[kutta]
         for k, shape in enumerate(shapes):
             self._wake_gamma[k].assign(wake_gamma[offsets[k]:offsets[k + 1]].reshape(shape))

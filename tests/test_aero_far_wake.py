@@ -159,3 +159,18 @@ def test_coupled_gust_run_with_the_far_wake():
                                     far_wake=0.25)
     dz = still.tip_displacement[:, 2] - still.tip_displacement[0, 2]
     assert np.abs(dz).max() < 1e-9 * still.tip_displacement[0, 2]
+
+
+def test_steady_start_with_the_far_wake_raises_when_it_does_not_settle(monkeypatch):
+    """The fixed point of the far-wake steady start, held to one iteration, raises
+    ConvergenceError (a RuntimeError) with the change of that iteration."""
+    lat = aerowarp.Lattice.rectangular(0.55, 0.1, 4, 8, symmetry=True)
+    flow = aerowarp.UnsteadyFlow(free_stream=(30.0, 0.0, 2.0), density=1.225, dt=0.1 / 4 / 30,
+                                 n_wake=200, far_wake=0.5)
+    original = aerowarp.UnsteadyState._steady_far_view
+    monkeypatch.setattr(aerowarp.UnsteadyState, "_steady_far_view",
+                        lambda self, gamma, lu: original(self, gamma, lu, max_iter=1))
+    with pytest.raises(aerowarp.ConvergenceError, match="far wake: no convergence in 1") as err:
+        aerowarp.UnsteadyState(lat, flow, initial="steady")
+    assert isinstance(err.value, RuntimeError) and len(err.value.history) == 1
+    assert err.value.history[0] > 0.0
