@@ -32,8 +32,17 @@ __all__ = ["Assembler", "assembler", "Assembled"]
 class Assembled:
     """Residual and tangents on the free degrees of freedom.
 
-    ``r`` (n_free,); ``K``, ``C``, ``M`` sparse CSR (n_free, n_free) or None when not asked for;
-    ``strain_energy`` and ``kinetic_energy`` in J.
+    Attributes
+    ----------
+    r : (n_free,) ndarray
+        Residual: internal minus applied generalised forces (N on displacement dofs, N m on
+        rotation dofs), inertia forces included for a dynamic evaluation.
+    K, C, M : (n_free, n_free) scipy.sparse.csr_matrix or None
+        Tangent stiffness ``dr/dq``, gyroscopic/damping matrix ``dr/dqd`` and mass matrix
+        ``dr/dqdd``; None where not asked for (``K`` of :meth:`Assembler.static` with
+        ``tangent=False``, ``C`` and ``M`` of a static evaluation).
+    strain_energy, kinetic_energy : float
+        J; zero where not computed.
     """
 
     r: np.ndarray
@@ -154,7 +163,13 @@ def _row_slices(layout: dict[str, int]) -> tuple[dict[str, slice], int]:
 
 
 class Assembler:
-    """Evaluates a beam's residual and tangents. Build with :func:`assembler`."""
+    """Evaluates a beam's residual and tangents. Build with :func:`assembler`.
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam; its element functions are built (or taken from the process cache) here.
+    """
 
     def __init__(self, beam: Beam):
         self.beam = beam
@@ -217,7 +232,19 @@ class Assembler:
 
     # ------------------------------------------------------------------ helpers
     def wraps(self, q: np.ndarray) -> np.ndarray:
-        """Per element and node, the number of turns (-1, 0, 1) that makes its CRVs continuous."""
+        """Per element and node, the number of turns (-1, 0, 1) that makes its CRVs continuous.
+
+        Parameters
+        ----------
+        q : (n_dof,) ndarray
+            Degrees of freedom, six per node: displacement (m, G frame) and CRV of the rotation
+            from the undeformed section frame (rad, G frame).
+
+        Returns
+        -------
+        (n_elements, element_nodes) ndarray
+            Zero at each element's first node.
+        """
         psi = q.reshape(-1, 6)[:, 3:][self.beam.elements]  # (n_el, k, 3)
         if np.abs(psi).max(initial=0.0) < np.pi / (2 * np.sqrt(3)):
             # every |psi| < pi / 2: no added turn brings a node nearer to another
@@ -295,8 +322,20 @@ class Assembler:
     def static(self, q: np.ndarray, loads: Loads | None, tangent: bool = True) -> Assembled:
         """Residual (internal minus applied forces) and tangent stiffness at ``q`` (n_dof,).
 
-        ``tangent=False``: the residual alone (no K, and no strain energy), from the
-        residual-only functions.
+        Parameters
+        ----------
+        q : (n_dof,) ndarray
+            Degrees of freedom, six per node: displacement (m, G frame) and CRV of the rotation
+            from the undeformed section frame (rad, G frame).
+        loads : Loads or None
+            Applied loads (None: no loads).
+        tangent : bool
+            False: the residual alone (no K, and no strain energy), from the residual-only
+            functions.
+
+        Returns
+        -------
+        Assembled
         """
         self._check(q=q)
         res = (loads or Loads()).resolved(self.beam)
@@ -312,6 +351,20 @@ class Assembler:
         """Residual with inertia, and K = dr/dq, C = dr/dqd, M = dr/dqdd at (q, qd, qdd).
 
         K, C and M share one CSR structure (``self.pattern``), explicit zeros included.
+
+        Parameters
+        ----------
+        q : (n_dof,) ndarray
+            Degrees of freedom, six per node: displacement (m, G frame) and CRV of the rotation
+            from the undeformed section frame (rad, G frame).
+        qd, qdd : (n_dof,) ndarray
+            First and second time derivatives of ``q`` (m/s and 1/s; m/s^2 and 1/s^2).
+        loads : Loads or None
+            Applied loads (None: no loads).
+
+        Returns
+        -------
+        Assembled
         """
         self._check(q=q, qd=qd, qdd=qdd)
         res = (loads or Loads()).resolved(self.beam)
@@ -326,7 +379,18 @@ class Assembler:
     def dynamic_residual(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                          loads: Loads | None) -> tuple[np.ndarray, np.ndarray]:
         """The residual of :meth:`dynamic` (bit for bit) and the inertia force ``M qdd`` on the
-        free dofs, (n_free,) each, without the tangents (a fraction of the work: ``docs/beam.md``)."""
+        free dofs, (n_free,) each, without the tangents (a fraction of the work: ``docs/beam.md``).
+
+        Parameters
+        ----------
+        q : (n_dof,) ndarray
+            Degrees of freedom, six per node: displacement (m, G frame) and CRV of the rotation
+            from the undeformed section frame (rad, G frame).
+        qd, qdd : (n_dof,) ndarray
+            First and second time derivatives of ``q`` (m/s and 1/s; m/s^2 and 1/s^2).
+        loads : Loads or None
+            Applied loads (None: no loads).
+        """
         self._check(q=q, qd=qd, qdd=qdd)
         res = (loads or Loads()).resolved(self.beam)
         el, nd = self._evaluate("dynamic_residual", q, qd, qdd, res)
@@ -339,6 +403,14 @@ class Assembler:
 
         The linearised reaction: the clamp's force and moment change by this matrix times the
         free dofs' change (elements only: the node terms of the clamped node act on it alone).
+
+        Parameters
+        ----------
+        q : (n_dof,) ndarray
+            Degrees of freedom, six per node: displacement (m, G frame) and CRV of the rotation
+            from the undeformed section frame (rad, G frame).
+        loads : Loads or None
+            Applied loads (None: no loads).
         """
         self._check(q=q)
         res = (loads or Loads()).resolved(self.beam)
@@ -350,6 +422,12 @@ class Assembler:
 
         The inertia part of the linearised reaction: the consistent mass coupling of the
         elements at the clamp (the lumped masses at the clamped node act on it alone).
+
+        Parameters
+        ----------
+        q : (n_dof,) ndarray
+            Degrees of freedom, six per node: displacement (m, G frame) and CRV of the rotation
+            from the undeformed section frame (rad, G frame).
         """
         self._check(q=q)
         zero = np.zeros(self.beam.n_dof)
@@ -373,6 +451,21 @@ class Assembler:
         balances; the moment is about the clamped node (its CRV is zero, so the generalised force
         is the moment itself). In motion, with the rates ``qd`` and ``qdd``, the residual
         includes the inertia forces of the elements at the clamp.
+
+        Parameters
+        ----------
+        q : (n_dof,) ndarray
+            Degrees of freedom, six per node: displacement (m, G frame) and CRV of the rotation
+            from the undeformed section frame (rad, G frame).
+        loads : Loads or None
+            Applied loads (None: no loads).
+        qd, qdd : (n_dof,) ndarray, optional
+            Rates of ``q`` (m/s and 1/s; m/s^2 and 1/s^2); both None: at rest, without inertia.
+            One alone is taken with the other zero.
+
+        Returns
+        -------
+        force, moment : (3,) ndarray
         """
         self._check(q=q)
         res = (loads or Loads()).resolved(self.beam)
@@ -388,14 +481,33 @@ class Assembler:
         return r[root:root + 3].copy(), r[root + 3:root + 6].copy()
 
     def full(self, x_free: np.ndarray) -> np.ndarray:
-        """Free-dof vector (n_free,) -> full (n_dof,) with zeros at the clamped node."""
+        """Free-dof vector -> full vector with zeros at the clamped node.
+
+        Parameters
+        ----------
+        x_free : (n_free,) ndarray
+            Values on the free dofs (any unit).
+
+        Returns
+        -------
+        (n_dof,) ndarray
+        """
         out = np.zeros(self.beam.n_dof)
         out[self.free] = x_free
         return out
 
 
 def assembler(beam: Beam) -> Assembler:
-    """The (cached) Assembler of ``beam``."""
+    """The Assembler of ``beam``, built at the first call and kept on the beam.
+
+    Parameters
+    ----------
+    beam : Beam
+
+    Returns
+    -------
+    Assembler
+    """
     cached = beam.__dict__.get("_assembler")
     if cached is None:
         cached = Assembler(beam)

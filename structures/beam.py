@@ -160,8 +160,28 @@ class Beam:
     ) -> "Beam":
         """A chain of elements through ``nodes`` (n_elements * (element_nodes - 1) + 1 of them).
 
-        Element ``e`` uses nodes ``e*p .. e*p + p`` with ``p = element_nodes - 1``. ``stiffness``
-        and ``mass`` are (6, 6) for all elements or (n_elements, 6, 6). Clamped at node 0.
+        Element ``e`` uses nodes ``e*p .. e*p + p`` with ``p = element_nodes - 1``. Clamped at
+        node 0.
+
+        Parameters
+        ----------
+        nodes : (n_nodes, 3) array_like
+            Undeformed positions of the reference line's nodes in order from the root, m, G frame.
+        stiffness : (6, 6) or (n_elements, 6, 6) array_like
+            Sectional stiffness, one for all elements or one per element, section frame B, in
+            the order of :class:`Beam` (N, N m^2).
+        mass : (6, 6) or (n_elements, 6, 6) array_like
+            Sectional mass per unit length about the reference line, B frame (kg/m, kg, kg m).
+        element_nodes : int
+            Nodes per element, 2 or 3.
+        lumped_masses : sequence of LumpedMass
+            Point masses at nodes.
+        section_e2 : (3,) or (n_nodes, 3) array_like
+            Direction of e2 (towards the leading edge) at the nodes, G frame; see :class:`Beam`.
+
+        Returns
+        -------
+        Beam
         """
         nodes = as_array(nodes, (-1, 3), "nodes")
         p = element_nodes - 1
@@ -195,13 +215,36 @@ class Beam:
 
         Parameters
         ----------
-        length : m. n_elements : number of elements.
-        EA : N. GA : N (both shear directions). GJ, EI_flap (about e2), EI_edge (about e3) : N m^2.
-        mass_per_length : kg/m. torsional_inertia : kg m, about the reference line.
-        bending_inertia : (about e2, about e3) kg m, rotary inertia of the section about its
+        length : float
+            m.
+        n_elements : int
+            Number of elements.
+        EA : float
+            Axial stiffness, N.
+        GA : float
+            Shear stiffness, N, in both transverse directions.
+        GJ : float
+            Torsional stiffness, N m^2.
+        EI_flap : float
+            Bending stiffness about e2 (out of plane), N m^2.
+        EI_edge : float
+            Bending stiffness about e3 (in plane), N m^2.
+        mass_per_length : float
+            kg/m.
+        torsional_inertia : float
+            Mass moment of inertia per unit length about the reference line, kg m.
+        bending_inertia : (2,) tuple of float
+            (about e2, about e3), kg m: rotary inertia per unit length of the section about its
             centre of mass (the offset's parallel-axis terms are added).
-        cg : centre-of-mass offset (along e2 towards the leading edge, along e3), m.
-        element_nodes : 2 or 3.
+        cg : (2,) tuple of float
+            Centre-of-mass offset from the reference line (along e2 towards the leading edge,
+            along e3), m.
+        element_nodes : int
+            Nodes per element, 2 or 3.
+
+        Returns
+        -------
+        Beam
         """
         if not (np.isfinite(length) and length > 0):
             raise ValueError(f"length must be positive and finite, got {length}")

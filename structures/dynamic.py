@@ -157,7 +157,23 @@ class GeneralizedAlpha:
         return r, inertia
 
     def initial(self, state: BeamState, loads: Loads | None = None, time: float = 0.0) -> BeamState:
-        """The state with accelerations consistent with its loads (``M qdd = -r(q, qd, 0)``)."""
+        """The state with accelerations consistent with its loads (``M qdd = -r(q, qd, 0)``).
+
+        Parameters
+        ----------
+        state : BeamState
+            Displacements, rotations and velocities to start from (its accelerations are
+            replaced).
+        loads : Loads or None
+            Loads at the start; None takes the state's.
+        time : float
+            s, the time of the returned state.
+
+        Returns
+        -------
+        BeamState
+            With ``qdd`` and ``accel`` set to the consistent accelerations.
+        """
         loads = loads if loads is not None else state.loads
         free = self.beam.free_dofs
         r, _, _, M = self._residual(state.q, state.qd, np.zeros(self.beam.n_dof), loads)
@@ -179,6 +195,26 @@ class GeneralizedAlpha:
         ``state`` (fewer iterations when the loads changed little), and, if it was the last
         call from ``state``, with its iteration matrix. The answer depends only on the arguments
         (and on which earlier call made ``guess``), so a resumed run repeats its history.
+
+        Parameters
+        ----------
+        state : BeamState
+            The state at time ``t`` (from :meth:`initial` or an earlier step).
+        loads : Loads or None
+            The loads at ``t + dt`` (None: no loads).
+        guess : BeamState, optional
+            An earlier result of this step (same beam, time ``t + dt``) to start Newton from.
+
+        Returns
+        -------
+        BeamState
+            The state at ``t + dt``, with ``loads`` and the residual history of the step.
+
+        Raises
+        ------
+        ConvergenceError
+            If Newton's method, restarted with halved updates, does not converge in
+            ``max_iter`` iterations; SingularMatrixError if an iteration matrix is singular.
         """
         am, af, gamma, beta = self.coefficients
         h = self.dt
@@ -288,6 +324,17 @@ def _load_scale(beam: Beam, loads: Loads | None) -> float:
 
 
 def mechanical_energy(state: BeamState) -> tuple[float, float]:
-    """(kinetic, strain) energy of ``state``, J."""
+    """Kinetic and strain energy of a state.
+
+    Parameters
+    ----------
+    state : BeamState
+        Its dofs and velocities (``q``, ``qd``) are used.
+
+    Returns
+    -------
+    kinetic, strain : float
+        J.
+    """
     a = assembler(state.beam).dynamic(state.q, state.qd, np.zeros(state.beam.n_dof), None)
     return a.kinetic_energy, a.strain_energy

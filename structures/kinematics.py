@@ -51,7 +51,20 @@ def _mapped(index: int, n: int) -> ca.Function:
 
 
 def rotated_jacobian(psi: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """``d(E(psi) a)/dpsi`` for ``psi`` (n, 3) and ``a`` (n, 3): (n, 3, 3)."""
+    """Jacobian ``d(E(psi) a)/dpsi`` of rotated vectors.
+
+    Parameters
+    ----------
+    psi : (n, 3) or (3,) array_like
+        CRVs, rad, G frame.
+    a : (n, 3) or (3,) array_like
+        The vectors at the reference rotation, G components (m for an arm).
+
+    Returns
+    -------
+    (n, 3, 3) ndarray
+        Units of ``a`` per rad.
+    """
     psi, a = np.atleast_2d(psi), np.atleast_2d(a)
     n = psi.shape[0]
     out = np.asarray(_mapped(0, n)(psi.T, a.T))
@@ -59,7 +72,22 @@ def rotated_jacobian(psi: np.ndarray, a: np.ndarray) -> np.ndarray:
 
 
 def rotated_work_hessian(psi: np.ndarray, a: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Hessian of ``f . E(psi) a`` with respect to ``psi``; inputs (n, 3): (n, 3, 3)."""
+    """Hessian of the work ``f . E(psi) a`` of a fixed force with respect to ``psi``.
+
+    Parameters
+    ----------
+    psi : (n, 3) or (3,) array_like
+        CRVs, rad, G frame.
+    a : (n, 3) or (3,) array_like
+        Arms at the reference rotation, m, G components.
+    f : (n, 3) or (3,) array_like
+        Forces, N, G frame.
+
+    Returns
+    -------
+    (n, 3, 3) ndarray
+        N m per rad^2.
+    """
     psi, a, f = np.atleast_2d(psi), np.atleast_2d(a), np.atleast_2d(f)
     n = psi.shape[0]
     out = np.asarray(_mapped(1, n)(psi.T, a.T, f.T))
@@ -69,7 +97,18 @@ def rotated_work_hessian(psi: np.ndarray, a: np.ndarray, f: np.ndarray) -> np.nd
 def rotation_derivative(psi: np.ndarray) -> np.ndarray:
     """``d E(psi) / d psi`` for ``psi`` (n, 3): (n, 3, 3, 3), index ``[k, a, b, c]`` for
     ``d E[a, b] / d psi[c]``. Linear in the rotated vector, so one per rotation serves every
-    point it carries: ``rotated_jacobian(psi, a) = einsum("abc,b->ac", D, a)``."""
+    point it carries: ``rotated_jacobian(psi, a) = einsum("abc,b->ac", D, a)``.
+
+    Parameters
+    ----------
+    psi : (n, 3) or (3,) array_like
+        CRVs, rad, G frame.
+
+    Returns
+    -------
+    (n, 3, 3, 3) ndarray
+        Per rad.
+    """
     psi = np.atleast_2d(psi)
     n = psi.shape[0]
     out = np.asarray(_mapped(2, n)(psi.T))

@@ -60,7 +60,23 @@ class Loads:
 
     @classmethod
     def at_node(cls, beam, node: int, force=None, moment=None, follower: bool = False, gravity=None) -> "Loads":
-        """A force (N) and moment (N m) at one node: G frame, or B frame if ``follower``."""
+        """A force and a moment at one node.
+
+        Parameters
+        ----------
+        beam : Beam
+            Sets the size of the nodal arrays.
+        node : int
+            Index of the loaded node.
+        force : (3,) array_like, optional
+            N; G frame, or the node's section frame B if ``follower``.
+        moment : (3,) array_like, optional
+            N m; same frame rule.
+        follower : bool
+            Whether the force and moment turn with the section.
+        gravity : (3,) array_like, optional
+            m/s^2, G frame.
+        """
         arrays = {}
         for name, value in (("force", force), ("moment", moment)):
             if value is not None:
@@ -70,7 +86,17 @@ class Loads:
         return cls(**arrays, gravity=gravity)
 
     def resolved(self, beam) -> dict[str, np.ndarray]:
-        """All fields as arrays sized for ``beam`` (zeros where ``None``); checks the sizes."""
+        """All fields as arrays sized for ``beam`` (zeros where ``None``); checks the sizes.
+
+        Parameters
+        ----------
+        beam : Beam
+
+        Returns
+        -------
+        dict of str to ndarray
+            One entry per field, in the field's unit and frame.
+        """
         out = {}
         for name in _NODAL + _DISTRIBUTED:
             n = beam.n_nodes if name in _NODAL else beam.n_elements
@@ -91,7 +117,13 @@ class Loads:
         return out
 
     def scaled(self, factor: float) -> "Loads":
-        """The same loads times ``factor`` (gravity included)."""
+        """The same loads times ``factor`` (gravity included).
+
+        Parameters
+        ----------
+        factor : float
+            Dimensionless load factor.
+        """
         return Loads(**{f.name: None if getattr(self, f.name) is None else factor * getattr(self, f.name)
                         for f in fields(self)})
 

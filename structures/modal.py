@@ -50,7 +50,17 @@ def linear_matrices(beam: Beam, state: BeamState | None = None):
     """Mass, damping (gyroscopic) and tangent stiffness on the free dofs about ``state``.
 
     The tangent includes the load stiffness of the state's follower loads and of gravity acting
-    on offset masses. Returns sparse ``(M, C, K)``, each (n_free, n_free).
+    on offset masses.
+
+    Parameters
+    ----------
+    beam : Beam
+    state : BeamState, optional
+        The reference state (its loads included); the undeformed beam at rest by default.
+
+    Returns
+    -------
+    M, C, K : (n_free, n_free) scipy.sparse.csr_matrix
     """
     state = state if state is not None else BeamState.undeformed(beam)
     if state.beam is not beam:
@@ -66,8 +76,27 @@ def eigenmodes(M, K, n_modes: int):
     frequency and are left out). Solved as ``M x = mu K x`` with ``mu = 1/omega^2``, dense up to
     600 dofs (200 for a non-symmetric K), by Arnoldi with a factorised K above.
 
-    Returns ``(frequencies_hz (n_modes,), eigenvalues omega^2 (n_modes,) complex,
-    shapes (n, n_modes))`` with mass-normalised real shapes, largest component positive.
+    Parameters
+    ----------
+    M, K : (n, n) sparse matrix or ndarray
+        Mass and stiffness matrices (consistent units, e.g. those of :func:`linear_matrices`).
+    n_modes : int
+        Number of modes, at most ``n``.
+
+    Returns
+    -------
+    frequencies_hz : (n_modes,) ndarray
+        Hz, ascending.
+    eigenvalues : (n_modes,) complex ndarray
+        omega^2, (rad/s)^2.
+    shapes : (n, n_modes) ndarray
+        Mass-normalised real shapes, largest component positive.
+
+    Raises
+    ------
+    ConvergenceError
+        If the eigen-solver does not converge; SingularMatrixError if the sparse solve meets a
+        singular K.
     """
     if int(n_modes) != n_modes or n_modes < 1:
         raise ValueError(f"n_modes must be a positive integer, got {n_modes}")
@@ -123,6 +152,18 @@ def modes(beam: Beam, state: BeamState | None = None, n_modes: int = 6) -> Modes
 
     The tangent includes the load stiffness of the state's loads (follower loads, gravity on
     offset masses). See :func:`eigenmodes` for the eigen-solution.
+
+    Parameters
+    ----------
+    beam : Beam
+    state : BeamState, optional
+        The reference state (an equilibrium, with its loads); None: the undeformed beam.
+    n_modes : int
+        Number of modes.
+
+    Returns
+    -------
+    Modes
     """
     M, _, K = linear_matrices(beam, state)
     freq, lam, vec = eigenmodes(M, K, n_modes)
@@ -133,16 +174,38 @@ def modes(beam: Beam, state: BeamState | None = None, n_modes: int = 6) -> Modes
 
 
 def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Modal assurance criterion between the columns of ``a`` (n, p) and ``b`` (n, q): (p, q)."""
+    """Modal assurance criterion between the columns of two sets of shapes.
+
+    Parameters
+    ----------
+    a : (n, p) ndarray
+        Shapes, one per column, on the same dofs as ``b`` (any unit).
+    b : (n, q) ndarray
+
+    Returns
+    -------
+    (p, q) ndarray
+        In [0, 1]; 1 for parallel shapes.
+    """
     num = np.abs(a.T @ b) ** 2
     return num / np.outer(np.sum(a * a, axis=0), np.sum(b * b, axis=0))
 
 
 def track(reference: np.ndarray, current: Modes) -> np.ndarray:
-    """Order of ``current``'s modes that best matches the ``reference`` shapes (n_free, p).
+    """Order of ``current``'s modes that best matches the ``reference`` shapes.
 
-    Returns indices ``idx`` (p,) such that ``current.shapes[:, idx[j]]`` continues reference mode
-    ``j`` (a one-to-one assignment maximising the summed MAC).
+    Parameters
+    ----------
+    reference : (n_free, p) ndarray
+        Shapes to follow, e.g. ``Modes.shapes`` of the previous point of a sweep.
+    current : Modes
+        The new modes, with at least ``p`` shapes on the same dofs.
+
+    Returns
+    -------
+    (p,) int ndarray
+        ``idx`` such that ``current.shapes[:, idx[j]]`` continues reference mode ``j`` (a
+        one-to-one assignment maximising the summed MAC).
     """
     from scipy.optimize import linear_sum_assignment
 
@@ -157,6 +220,18 @@ def classify(beam: Beam, result: Modes) -> list[str]:
 
     ``"OOP"`` (out-of-plane bending: u_z, rotation about x), ``"T"`` (torsion: rotation about
     y), ``"IP"`` (in-plane bending: u_x, rotation about z), ``"X"`` (extension: u_y).
+
+    Parameters
+    ----------
+    beam : Beam
+        The beam the modes belong to (its free dofs' components).
+    result : Modes
+        The modes to name.
+
+    Returns
+    -------
+    list of str
+        One name per mode.
     """
     M = result.M
     names = []

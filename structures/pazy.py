@@ -1,6 +1,6 @@
 """The Pazy wing's equivalent beam (Riso & Cesnik 2020 distributions, AePW3 "Pre-Pazy" stage).
 
-The tables ship in ``structures/data/pazy`` (a copy of the project's shared data; see its README).
+The tables ship in ``structures/data/pazy`` (its README gives their source, frame and units).
 Data frame of the positions, centres of gravity and inertias: x chordwise aft, y along the span,
 z normal to the wing. Beam section frame B: e1 = y, e2 = -x (towards the leading edge), e3 = z.
 

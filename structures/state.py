@@ -53,6 +53,14 @@ class BeamState:
 
     @classmethod
     def undeformed(cls, beam: Beam, loads: Loads | None = None) -> "BeamState":
+        """The beam at rest in its undeformed configuration (all dofs and rates zero).
+
+        Parameters
+        ----------
+        beam : Beam
+        loads : Loads or None
+            The loads the state is taken to be in equilibrium with (None: none).
+        """
         return cls(beam, np.zeros(beam.n_dof), loads=loads)
 
     @property

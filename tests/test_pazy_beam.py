@@ -6,13 +6,20 @@ import numpy as np
 import pytest
 
 import structures as st
+from stability._reference import table
 from stability.structural import bending_test, deformed_modes
 
-# ../shared/data/reference/pazy_modes_unloaded.csv, UM/NAST rows (the model the beam data come from)
-UM_NAST = {
-    True: [4.678, 30.824, 43.513, 88.823, 113.915],
-    False: [4.415, 29.106, 41.444, 83.915, 113.532],
-}
+MODE_NAMES = ["OOP1", "OOP2", "T1", "OOP3", "IP1"]
+
+
+def _um_nast_frequencies(skin: bool) -> list[float]:
+    """UM/NAST's unloaded frequencies (Hz), the model the beam data come from, from the shipped
+    reference table stability/data/reference/pazy_modes_unloaded.csv (AePW3, Riso & Cesnik 2020
+    data)."""
+    rows = [r for r in table("pazy_modes_unloaded")
+            if r["source"] == "UM/NAST" and r["skin"] == ("on" if skin else "off")]
+    assert len(rows) == 1, rows
+    return [float(rows[0][f"{name}_Hz"]) for name in MODE_NAMES]
 
 
 @pytest.mark.parametrize("skin", [True, False])
@@ -20,7 +27,7 @@ def test_unloaded_modes_within_one_percent_of_um_nast(skin):
     beam = st.pazy_beam(skin=skin)
     m = st.modes(beam, None, n_modes=5)
     # UM/NAST, AePW3 (Riso & Cesnik 2020 data): OOP1, OOP2, T1, OOP3, IP1 in Hz
-    np.testing.assert_allclose(m.frequencies_hz, UM_NAST[skin], rtol=0.01)
+    np.testing.assert_allclose(m.frequencies_hz, _um_nast_frequencies(skin), rtol=0.01)
     assert st.classify(beam, m) == ["OOP", "OOP", "T", "OOP", "IP"]
 
 
@@ -37,10 +44,11 @@ def test_refined_pazy_beam_converges_to_the_continuum_values():
 
 
 def test_total_mass_matches_data():
-    # ../shared/data/pazy/README.md: total mass 0.3321 kg (skin on), 0.3285 kg (skin off)
+    # structures/data/pazy/README.md (shipped with the beam tables; no reference CSV has them):
+    # total mass 0.3321 kg (skin on), 0.3285 kg (skin off); the optional tip mass is 10 g
     assert st.pazy_beam(skin=True).total_mass == pytest.approx(0.3321, abs=1e-4)
     assert st.pazy_beam(skin=False).total_mass == pytest.approx(0.3285, abs=1e-4)
-    assert st.pazy_beam(skin=True, tip_mass=True).total_mass == pytest.approx(0.3421, abs=1e-4)
+    assert st.pazy_beam(skin=True, tip_mass=True).total_mass == pytest.approx(0.3321 + 0.010, abs=1e-4)
 
 
 def test_bending_test_slope():
@@ -48,7 +56,8 @@ def test_bending_test_slope():
     offset = (0.0, -(0.5 - st.pazy.ELASTIC_AXIS) * st.pazy.CHORD, 0.0)  # tip mass at mid-chord
     test = bending_test(beam, np.linspace(0.0, 1.0, 5), offset_B=offset)
     slope_cm = 100 * test.slope_m_per_kg
-    # SHARPy, AePW3 bending test: -10.35 cm/kg (same beam data, gravity on)
+    # SHARPy, AePW3 bending test: -10.35 cm/kg (same beam data, gravity on). No shipped reference
+    # table holds the bending-test slopes yet, so the published numbers stand here.
     assert slope_cm == pytest.approx(-10.35, rel=0.02)
     # Technion experiment: -10.98 cm/kg; the beam data are stiffer than the tested wing
     assert slope_cm == pytest.approx(-10.98, rel=0.08)
