@@ -94,7 +94,7 @@ class GeneralizedAlpha:
     dt : time step, s.
     rho_inf : spectral radius at infinite frequency, in [0, 1]; 1 adds no numerical damping.
     rtol : Newton tolerance on the residual, relative to the larger of the applied loads and the
-        inertia forces (N), plus a round-off floor of 1e-14 times the largest axial stiffness.
+        inertia forces (N), plus a round-off floor of 1e-14 times the largest axial/shear stiffness.
     max_iter : Newton iterations per step.
     damping : optional (n_free, n_free) structural damping matrix (N s/m), added as ``D qd``.
     tangent_refresh : in [0, 1): the contraction of the residual per update that keeps the
