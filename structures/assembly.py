@@ -5,8 +5,8 @@ the element and node functions mapped over the beam, the constant quadrature dat
 sparsity pattern of the free degrees of freedom. Evaluations only fill in the changing columns
 (CRV unwrapping, loads) of arrays bound to the CasADi functions once (``Function.buffer``, no
 argument conversion per call) and scatter the element blocks' nonzeros with one ``bincount``.
-The residual-only functions serve the evaluations that need no tangent (a Newton iteration's
-convergence check, reactions, load scales).
+The residual-only functions serve the evaluations that need no tangent (the iterations of the
+dynamics' modified Newton that keep their matrix, reactions, load scales).
 """
 
 from __future__ import annotations

@@ -88,7 +88,8 @@ class Beam:
     Degrees of freedom: six per node, ``[u, psi]`` with ``u`` the displacement (m, G frame) and
     ``psi`` the CRV of the rotation from the undeformed section frame (G frame components):
     ``C_GB = exp(skew(psi)) C_GB0``. Three-node elements (quadratic) are the default of the
-    builders: they integrate the stiffness with two Gauss points, the mass with three, and
+    generic builders (``from_nodes``, ``uniform``; ``pazy_beam`` follows its data's two-node
+    discretisation): they integrate the stiffness with two Gauss points, the mass with three, and
     converge at fourth order in frequencies against second order for two-node elements (see
     ``docs/beam.md`` and the convergence tests).
     """
