@@ -8,12 +8,12 @@ writes its own rows, so the result is the same as one launch, bit for bit. The n
 is the number of cores this process may use, or ``AEROWARP_CPU_THREADS``.
 
 OpenBLAS keeps its worker threads spinning for a while after each call; on a machine with few
-cores they then take the cores from these kernels (a 480 x 480 LU measured 50 times slower with
-two BLAS threads on 2 cores). :func:`blas_threads` holds BLAS to ``AEROWARP_BLAS_THREADS``
+cores they then take the cores from these kernels (measured many times slower, see "BLAS
+threads" in docs/uvlm.md). :func:`blas_threads` holds BLAS to ``AEROWARP_BLAS_THREADS``
 threads (0 leaves BLAS alone) inside the solvers: by default one with a CPU device, and with a
-CUDA device half the host's cores, at most 8. On a 16-core H100 host all 16 made the Pazy
-static sweep 4.4 times slower (7.6 s, against 1.7-1.9 s with 1, 4 or 8 threads), while 8
-against 1 took the free-wake gust at N = 60 from 51 to 60 steps/s.
+CUDA device half the host's cores, at most 8: with all the cores of a GPU host the static
+sweep was slower than with any of 1, 4 or 8, and 8 ran the free-wake gust faster than 1
+(docs/uvlm.md).
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ import functools
 
 import warp as wp
 
-from .kernels import ZERO, _normalwash_gradient, mirror, segment_velocity
+from .kernels import ZERO, _normalwash_gradient, mirror
 
 wp.set_module_options({"enable_backward": False})
 
@@ -24,14 +24,16 @@ EIGHT_PI = wp.constant(wp.float64(25.132741228718345))
 @wp.func
 def _gradient_pair(r1: wp.vec3d, r2: wp.vec3d, nrm: wp.vec3d, core2: wp.float64):
     """Gradients of w = n . v (unit segment, r1 = p - a, r2 = p - b) w.r.t. r1 and r2,
-    with the linear term of a target on the segment's extension."""
+    with the linear term of a target on the segment's extension, and the velocity v:
+    ``(g1, g2, v)``.  kernels._normalwash_gradient off the extension; on it v is zero (the
+    target is in the core of the segment's line) and the gradients are the linear term."""
     c = wp.cross(r1, r2)
     r0 = r1 - r2
     if (wp.dot(c, c) <= core2 * wp.dot(r0, r0) and wp.dot(r1, r1) > core2
             and wp.dot(r2, r2) > core2 and wp.dot(r1, r0) * wp.dot(r2, r0) > ZERO):
         k = wp.abs(wp.float64(1.0) / wp.dot(r2, r2) - wp.float64(1.0) / wp.dot(r1, r1)) / (
             EIGHT_PI * wp.sqrt(wp.dot(r0, r0)))
-        return k * wp.cross(r2, nrm), k * wp.cross(nrm, r1)
+        return k * wp.cross(r2, nrm), k * wp.cross(nrm, r1), wp.vec3d(ZERO, ZERO, ZERO)
     return _normalwash_gradient(r1, r2, nrm, core2)
 
 
@@ -61,13 +63,17 @@ def velocity_jacobian_kernel(atomic: bool):
     def add_segment(x: wp.vec3d, a: wp.vec3d, b: wp.vec3d, g: wp.float64, image: int,
                     core2: wp.float64, p: int, col_a: int, col_b: int,
                     d_src: wp.array3d(dtype=wp.float64),
-                    d_target: wp.array3d(dtype=wp.float64)):
+                    d_target: wp.array3d(dtype=wp.float64)) -> wp.vec3d:
+        # the gradient of each velocity component c is that of n . v with n = e_c; returns
+        # g v (the same from every component's call), mirrored back for an image
+        v = wp.vec3d(ZERO, ZERO, ZERO)
         for c in range(3):
             e = wp.vec3d(ZERO, ZERO, ZERO)
             e[c] = wp.float64(1.0)
             if image != 0:
                 e = mirror(e)
-            g1, g2 = _gradient_pair(x - a, x - b, e, core2)
+            g1, g2, v_c = _gradient_pair(x - a, x - b, e, core2)
+            v = v_c
             dx = g * (g1 + g2)
             if image != 0:
                 dx = mirror(dx)
@@ -75,6 +81,10 @@ def velocity_jacobian_kernel(atomic: bool):
                 accumulate(d_src, p, c, col_a + d, -g * g1[d])
                 accumulate(d_src, p, c, col_b + d, -g * g2[d])
                 accumulate(d_target, p, c, d, dx[d])
+        v = g * v
+        if image != 0:
+            v = mirror(v)
+        return v
 
     @wp.kernel(module="unique")
     def velocity_jacobian(points: wp.array(dtype=wp.vec3d), rings: wp.array2d(dtype=wp.vec3d),
@@ -100,25 +110,14 @@ def velocity_jacobian_kernel(atomic: bool):
                     if j < n:
                         g = seg_gamma[i * n + j]
                         if g != ZERO:
-                            a = rings[i, j]
-                            b = rings[i, j + 1]
-                            add_segment(x, a, b, g, image, core2, p, col, col + 3, d_src,
-                                        d_target)
-                            v = g * segment_velocity(x, a, b, core2)
-                            if image == 1:
-                                v = mirror(v)
-                            vel = vel + v
+                            vel = vel + add_segment(x, rings[i, j], rings[i, j + 1], g, image,
+                                                    core2, p, col, col + 3, d_src, d_target)
                     if i < m:
                         g = seg_gamma[chord0 + i * (n + 1) + j]
                         if g != ZERO:
-                            a = rings[i, j]
-                            b = rings[i + 1, j]
-                            add_segment(x, a, b, g, image, core2, p, col, col + 3 * (n + 1),
-                                        d_src, d_target)
-                            v = g * segment_velocity(x, a, b, core2)
-                            if image == 1:
-                                v = mirror(v)
-                            vel = vel + v
+                            vel = vel + add_segment(x, rings[i, j], rings[i + 1, j], g, image,
+                                                    core2, p, col, col + 3 * (n + 1), d_src,
+                                                    d_target)
         for c in range(3):
             if wp.static(atomic):
                 wp.atomic_add(velocity, p, c, vel[c])

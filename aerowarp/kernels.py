@@ -1,7 +1,16 @@
 """Warp kernels of the vortex-lattice method, float64 throughout.
 
-One vortex segment (Biot-Savart with a core cut-off) is the ``@wp.func`` every kernel
-builds on.  Ring grids are walked column by column so that a segment shared by two
+One vortex segment (Biot-Savart with a core cut-off, Katz & Plotkin eq. 10.115) is the maths
+every kernel builds on, written once per form of its arithmetic:
+
+* :func:`segment_velocity` (from the end points; :func:`_segment_from_relative` from distances
+  and unit vectors already formed): IEEE division, the reference form;
+* :func:`_segment_inv` (from distances and inverse lengths, the GPU's refined reciprocal): the
+  GPU's column and grid walks;
+* :func:`_lane_segment`: the CPU's lane kernels, eight targets at once in vector registers;
+* :func:`_normalwash_gradient`: the analytic derivatives (and the velocity with them).
+
+Ring grids are walked column by column so that a segment shared by two
 neighbouring rings of the column is evaluated once, and the distance to a vertex is
 normalised once for the segments that meet there.  The symmetry plane y = 0 enters as a
 second, mirrored target: the image of a source seen from ``p`` equals the mirror of the
@@ -19,9 +28,10 @@ import warp as wp
 # forward kernels only: no adjoints to compile (the derivatives here are analytic)
 wp.set_module_options({"enable_backward": False})
 
-#: Spanwise columns per thread of the normal-wash AIC kernel (normalwash_kernel) on a GPU, the
-#: fastest of 1, 2, 4, 8 in benchmarks/aero.py on an H100 (7.2e10 ring interactions/s against
-#: 5.7e10, 4.4e10, 3.9e10).  A CPU takes the lane kernel (lane_normalwash_kernel) instead.
+#: Spanwise columns per thread of the normal-wash AIC kernel (normalwash_kernel) on a GPU: the
+#: fastest of 1, 2, 4, 8 on an H100 (``benchmarks/aero.py --block auto``; numbers in
+#: docs/uvlm.md), wider blocks losing occupancy to registers.  A CPU takes the lane kernel
+#: (lane_normalwash_kernel) instead.
 BLOCK_CUDA = 2
 
 FOUR_PI = wp.constant(wp.float64(12.566370614359172))
@@ -47,7 +57,12 @@ def _unit(r: wp.vec3d, q: wp.float64, core2: wp.float64) -> wp.vec3d:
 @wp.func
 def _segment_from_relative(r1: wp.vec3d, q1: wp.float64, u1: wp.vec3d, r2: wp.vec3d,
                            q2: wp.float64, u2: wp.vec3d, core2: wp.float64) -> wp.vec3d:
-    """Velocity of a unit segment a -> b at p from r1 = p - a, r2 = p - b, |r|^2, r/|r|."""
+    """Velocity of a unit segment a -> b at p from r1 = p - a, r2 = p - b, |r|^2, r/|r|.
+
+    The reference form (IEEE division): :func:`segment_velocity` forms its arguments, and the
+    velocity AIC's column walk (:func:`_column_velocity`) passes those it shares between the
+    rings of a column.
+    """
     c = wp.cross(r1, r2)
     c2 = wp.dot(c, c)
     r0 = r1 - r2
@@ -61,7 +76,8 @@ def segment_velocity(p: wp.vec3d, a: wp.vec3d, b: wp.vec3d, core2: wp.float64) -
     """Velocity induced at ``p`` by a straight segment a -> b of unit circulation.
 
     Katz & Plotkin (2001) eq. 10.115; zero where ``p`` is within the core radius
-    (``core2`` is its square) of the segment's line or of either end point.
+    (``core2`` is its square) of the segment's line or of either end point.  Used by
+    :func:`ring_velocity` and :func:`induced_velocity_segments` (the GPU's velocity at points).
     """
     r1 = p - a
     r2 = p - b
@@ -132,15 +148,39 @@ def _rcp(x: wp.float64) -> wp.float64:
 
 
 @wp.func
-def _nw_inv(r1: wp.vec3d, i1: wp.float64, r2: wp.vec3d, i2: wp.float64, nrm: wp.vec3d,
-            core2: wp.float64) -> wp.float64:
-    """Normal-wash of a unit segment from r = p - end and 1/|r| (0 inside the core)."""
+def _segment_inv(r1: wp.vec3d, i1: wp.float64, r2: wp.vec3d, i2: wp.float64, core2: wp.float64):
+    """A unit segment from r = p - end and 1/|r| (0 inside the core, :func:`_inv_length`), as
+    ``(c, s, h)``: its velocity is ``c (s h)``, with c = r1 x r2, s = r0 . (r1/|r1| - r2/|r2|),
+    h = 1 / (4 pi |c|^2), and all three zero inside the core of its line or of an end.
+
+    The form of the GPU's walks, which normalise the distance to each vertex once for all the
+    segments that meet there and take the reciprocal with :func:`_rcp`: the normal-wash column
+    walk (:func:`normalwash_kernel`, which forms ``(n . c) s h`` and never the velocity vector)
+    and the grid walk (:func:`_grid_walk`, ``c (s h)``).  The terms come apart so that each
+    keeps its own association, bit for bit.
+    """
     c = wp.cross(r1, r2)
     c2 = wp.dot(c, c)
     r0 = r1 - r2
     if c2 <= core2 * wp.dot(r0, r0) or i1 == ZERO or i2 == ZERO:
-        return ZERO
-    return wp.dot(nrm, c) * wp.dot(r0, r1 * i1 - r2 * i2) * _rcp(FOUR_PI * c2)
+        return wp.vec3d(ZERO, ZERO, ZERO), ZERO, ZERO
+    return c, wp.dot(r0, r1 * i1 - r2 * i2), _rcp(FOUR_PI * c2)
+
+
+@wp.func
+def _normalwash_inv(r1: wp.vec3d, i1: wp.float64, r2: wp.vec3d, i2: wp.float64, nrm: wp.vec3d,
+                    core2: wp.float64) -> wp.float64:
+    """``n . v`` of a unit segment from r = p - end and 1/|r| (:func:`_segment_inv`)."""
+    c, s, h = _segment_inv(r1, i1, r2, i2, core2)
+    return wp.dot(nrm, c) * s * h
+
+
+@wp.func
+def _velocity_inv(r1: wp.vec3d, i1: wp.float64, r2: wp.vec3d, i2: wp.float64,
+                  core2: wp.float64) -> wp.vec3d:
+    """Velocity of a unit segment from r = p - end and 1/|r| (:func:`_segment_inv`)."""
+    c, s, h = _segment_inv(r1, i1, r2, i2, core2)
+    return c * (s * h)
 
 
 @wp.func
@@ -185,9 +225,9 @@ def normalwash_kernel(block: int):
             inv[jj] = _inv_length(r, core2)
         front = vec_b()
         for jj in range(block):
-            front[jj] = _nw_inv(wp.vec3d(rx[jj], ry[jj], rz[jj]), inv[jj],
-                                wp.vec3d(rx[jj + 1], ry[jj + 1], rz[jj + 1]), inv[jj + 1], nrm,
-                                core2)
+            front[jj] = _normalwash_inv(wp.vec3d(rx[jj], ry[jj], rz[jj]), inv[jj],
+                                        wp.vec3d(rx[jj + 1], ry[jj + 1], rz[jj + 1]), inv[jj + 1],
+                                        nrm, core2)
         for i in range(m):
             sx = vec_v()
             sy = vec_v()
@@ -200,12 +240,12 @@ def normalwash_kernel(block: int):
                 sy[jj] = r[1]
                 sz[jj] = r[2]
                 sinv[jj] = _inv_length(r, core2)
-                chord[jj] = _nw_inv(wp.vec3d(rx[jj], ry[jj], rz[jj]), inv[jj], r, sinv[jj], nrm,
-                                    core2)
+                chord[jj] = _normalwash_inv(wp.vec3d(rx[jj], ry[jj], rz[jj]), inv[jj], r,
+                                            sinv[jj], nrm, core2)
             for jj in range(block):
-                rear = _nw_inv(wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj],
-                               wp.vec3d(sx[jj + 1], sy[jj + 1], sz[jj + 1]), sinv[jj + 1], nrm,
-                               core2)
+                rear = _normalwash_inv(wp.vec3d(sx[jj], sy[jj], sz[jj]), sinv[jj],
+                                       wp.vec3d(sx[jj + 1], sy[jj + 1], sz[jj + 1]), sinv[jj + 1],
+                                       nrm, core2)
                 if j0 + jj < n:
                     w = front[jj] - rear + chord[jj + 1] - chord[jj]
                     k = col0 + i * n + j0 + jj
@@ -400,9 +440,14 @@ def shift_wake_gamma(old: wp.array2d(dtype=wp.float64), shed: wp.array(dtype=wp.
 
 @wp.func
 def _normalwash_gradient(r1: wp.vec3d, r2: wp.vec3d, nrm: wp.vec3d, core2: wp.float64):
-    """Gradients of w = n . v (unit segment, r1 = p - a, r2 = p - b) with respect to r1 and r2.
+    """Gradients of w = n . v (unit segment, r1 = p - a, r2 = p - b) with respect to r1 and r2,
+    and the velocity v itself: ``(g1, g2, v)``.
 
-    w = (n . c) s / (4 pi |c|^2), c = r1 x r2, s = (r1 - r2) . (r1/|r1| - r2/|r2|).
+    w = (n . c) s / (4 pi |c|^2), c = r1 x r2, s = (r1 - r2) . (r1/|r1| - r2/|r2|).  The form of
+    the analytic derivatives (the kernel :func:`normalwash_gradient`, and through
+    ``_linear_kernels._gradient_pair`` the linear UVLM's velocity Jacobian); ``v`` is
+    :func:`segment_velocity` bit for bit (the same operations), so those kernels take the
+    velocity from here rather than evaluate the segment twice.
     """
     zero = wp.vec3d(ZERO, ZERO, ZERO)
     c = wp.cross(r1, r2)
@@ -411,7 +456,7 @@ def _normalwash_gradient(r1: wp.vec3d, r2: wp.vec3d, nrm: wp.vec3d, core2: wp.fl
     q1 = wp.dot(r1, r1)
     q2 = wp.dot(r2, r2)
     if c2 <= core2 * wp.dot(r0, r0) or q1 <= core2 or q2 <= core2:
-        return zero, zero
+        return zero, zero, zero
     l1 = wp.sqrt(q1)
     l2 = wp.sqrt(q2)
     u1 = r1 / l1
@@ -425,22 +470,25 @@ def _normalwash_gradient(r1: wp.vec3d, r2: wp.vec3d, nrm: wp.vec3d, core2: wp.fl
     two_s_c2 = wp.float64(2.0) * s / c2
     g1 = f * wp.cross(r2, nrm) + k * (ds1 - two_s_c2 * wp.cross(r2, c))
     g2 = f * wp.cross(nrm, r1) + k * (ds2 - two_s_c2 * wp.cross(c, r1))
-    return g1, g2
+    return g1, g2, c * f
 
 
 @wp.func
 def _add_segment_gradient(x: wp.vec3d, nrm: wp.vec3d, a: wp.vec3d, b: wp.vec3d, g: wp.float64,
                           flip: int, core2: wp.float64, p: int, col_a: int, col_b: int,
-                          d_src: wp.array2d(dtype=wp.float64)) -> wp.vec3d:
-    """Add g * dw/da, g * dw/db into d_src[p]; return g * dw/dx (mirrored back when flip)."""
-    g1, g2 = _normalwash_gradient(x - a, x - b, nrm, core2)
+                          d_src: wp.array2d(dtype=wp.float64)):
+    """Add g * dw/da, g * dw/db into d_src[p]; return g * dw/dx and g * v (both mirrored back
+    when flip)."""
+    g1, g2, v = _normalwash_gradient(x - a, x - b, nrm, core2)
     for c in range(3):
         d_src[p, col_a + c] = d_src[p, col_a + c] - g * g1[c]
         d_src[p, col_b + c] = d_src[p, col_b + c] - g * g2[c]
     dx = g * (g1 + g2)
+    v = g * v
     if flip != 0:
         dx = mirror(dx)
-    return dx
+        v = mirror(v)
+    return dx, v
 
 
 @wp.kernel
@@ -473,39 +521,20 @@ def normalwash_gradient(points: wp.array(dtype=wp.vec3d), normals: wp.array(dtyp
                 if j < n:
                     g = seg_gamma[i * n + j]
                     if g != ZERO:
-                        a = rings[i, j]
-                        b = rings[i, j + 1]
-                        dx = dx + _add_segment_gradient(x, nrm, a, b, g, image, core2, p, col,
-                                                        col + 3, d_src)
-                        v = g * segment_velocity(x, a, b, core2)
-                        if image == 1:
-                            v = mirror(v)
+                        ddx, v = _add_segment_gradient(x, nrm, rings[i, j], rings[i, j + 1], g,
+                                                       image, core2, p, col, col + 3, d_src)
+                        dx = dx + ddx
                         vel = vel + v
                 if i < m:
                     g = seg_gamma[chord0 + i * (n + 1) + j]
                     if g != ZERO:
-                        a = rings[i, j]
-                        b = rings[i + 1, j]
-                        dx = dx + _add_segment_gradient(x, nrm, a, b, g, image, core2, p, col,
-                                                        col + 3 * (n + 1), d_src)
-                        v = g * segment_velocity(x, a, b, core2)
-                        if image == 1:
-                            v = mirror(v)
+                        ddx, v = _add_segment_gradient(x, nrm, rings[i, j], rings[i + 1, j], g,
+                                                       image, core2, p, col, col + 3 * (n + 1),
+                                                       d_src)
+                        dx = dx + ddx
                         vel = vel + v
     d_target[p] = d_target[p] + dx
     velocity[p] = velocity[p] + vel
-
-
-@wp.func
-def _velocity_inv(r1: wp.vec3d, i1: wp.float64, r2: wp.vec3d, i2: wp.float64,
-                  core2: wp.float64) -> wp.vec3d:
-    """Velocity of a unit segment from r = p - end and 1/|r| (0 inside the core)."""
-    c = wp.cross(r1, r2)
-    c2 = wp.dot(c, c)
-    r0 = r1 - r2
-    if c2 <= core2 * wp.dot(r0, r0) or i1 == ZERO or i2 == ZERO:
-        return wp.vec3d(ZERO, ZERO, ZERO)
-    return c * (wp.dot(r0, r1 * i1 - r2 * i2) * _rcp(FOUR_PI * c2))
 
 
 @functools.lru_cache(maxsize=None)
@@ -705,8 +734,8 @@ def coarsen_wake(wake: wp.array2d(dtype=wp.vec3d), gamma: wp.array2d(dtype=wp.fl
 # segment is applied to all of them with the same arithmetic, written lane by lane in unrolled
 # loops, so that the compiler (clang, -march=native) packs the lanes into vector registers
 # (eight float64 in an AVX-512 register).  The segment's 1/|r1| and 1/|r2| and the final
-# 1/(4 pi |r1 x r2|^2) are folded into one division.  On a CPU core this is about four times the
-# segment rate of the scalar grid walks above (benchmarks/aero.py), which a GPU keeps.
+# 1/(4 pi |r1 x r2|^2) are folded into one division.  On a CPU core this is several times the
+# segment rate of the scalar grid walks above (docs/uvlm.md), which a GPU keeps.
 
 #: Target points per thread of the lane kernels.
 LANES = 8
@@ -716,7 +745,12 @@ lanes = wp.types.vector(length=LANES, dtype=wp.float64)
 @wp.func
 def _lane_segment(x: lanes, y: lanes, z: lanes, a: wp.vec3d, b: wp.vec3d, core2: wp.float64):
     """(c_x, c_y, c_z, f) per lane: the velocity of the unit segment a -> b at the lane's point is
-    ``f c``, c = r1 x r2 (zero inside the core of the segment's line or of either end)."""
+    ``f c``, c = r1 x r2 (zero inside the core of the segment's line or of either end).
+
+    The form of the CPU's lane kernels (:func:`lane_velocity`, and :func:`lane_normalwash_kernel`
+    through :func:`_lane_normalwash`): the lanes' arithmetic written out component by component,
+    the two inverse lengths and 1 / (4 pi |c|^2) folded into one division and the core tests a
+    select, so that the compiler keeps the lanes in vector registers."""
     r0 = b - a
     cut = core2 * wp.dot(r0, r0)
     cx = lanes()
@@ -783,9 +817,8 @@ def _lane_normalwash(x: lanes, y: lanes, z: lanes, nx: lanes, ny: lanes, nz: lan
 
 
 #: Spanwise columns per thread of the CPU's normal-wash AIC kernel (lane_normalwash_kernel): the
-#: chordwise segments between them are evaluated once for both neighbours.  On the Pazy lattice
-#: (M = 16, N = 60, images) one core takes 17.2 ms a column at a time, 14.5 ms for 4, 13.8 ms
-#: for 8 and 13.5 ms for 12.
+#: chordwise segments between them are evaluated once for both neighbours.  Measured on the Pazy
+#: lattice, wider strips are faster and the gain flattens beyond 8 (docs/uvlm.md).
 LANE_BLOCK = 8
 
 
@@ -805,7 +838,7 @@ def lane_normalwash_kernel(per: int, block: int = LANE_BLOCK):
     ``(block + 1) / block`` chordwise lines a column instead of two, and each ring sums front,
     left, right and rear in that order (the same sums, bit for bit, for any ``block``).  A single
     segment evaluation in the loop body is what lets the compiler keep the lanes in vector
-    registers (three calls per iteration ran at a third of the speed)."""
+    registers (three calls per iteration ran much slower, docs/uvlm.md)."""
     strip = wp.types.matrix(shape=(block, LANES), dtype=wp.float64)
 
     @wp.kernel(module="unique")
