@@ -1,23 +1,30 @@
 """stability: coupled aeroelastic analysis of flexible wings (joins ``structures`` and ``aerowarp``).
 
-Wing models and cases, the beam-lattice mapping, static aeroelastic equilibrium, the linear
-aeroelastic model about it (modal structure, linear UVLM, Krylov ROM, coupled state space) and
-flutter sweeps; nonlinear time-domain gust response; structural studies of wing beams; the
-command line (``aerowarp``).
+Wing models and cases; the coupled model (:class:`AeroelasticModel`, built once per wing, root
+angle and device) and the flight condition (:class:`FlightCondition`); the beam-lattice mapping,
+static aeroelastic equilibrium, the linear aeroelastic model about it (modal structure, linear
+UVLM, Krylov ROM, coupled state space) and flutter sweeps; nonlinear time-domain gust response;
+structural studies of wing beams. The command line (``aerowarp``) is in ``stability.cli``.
 """
 
 from . import cases
-from .aeroelastic import LinearModel, flutter_sweep, linear_model, linear_system
-from .flutter import FlutterEvent, FlutterResult
+from .aeroelastic import LinearModel, linear_model, linear_system
+from .flutter import FlutterEvent, FlutterResult, StructuralModeError, flutter_sweep
 from .mapping import StripMap
-from .static import AeroelasticConvergenceError, StaticEquilibrium, static_equilibrium
+from .model import AeroelasticModel, FlightCondition, ModelMismatchError
+from .settings import CouplingSettings, LinearSettings, StaticSettings
+from .static import (AeroelasticConvergenceError, StaticEquilibrium, section_incidence_deg,
+                     solve_equilibrium, static_equilibrium, static_sweep)
 from .structural import BendingTest, DeformedModes, bending_test, deformed_modes
-from .timedomain import AeroelasticStepper, Checkpoint, CouplingSettings, StepResult, TimeHistory, gust_response
+from .timedomain import (AeroelasticStepper, Checkpoint, CheckpointError, StepResult, TimeHistory,
+                         gust_response)
 from .wing import WingModel
 
 __all__ = [
-    "AeroelasticConvergenceError", "AeroelasticStepper", "BendingTest", "Checkpoint", "CouplingSettings", "DeformedModes", "FlutterEvent", "FlutterResult",
-    "LinearModel", "StaticEquilibrium", "StripMap", "WingModel", "bending_test", "cases",
-    "deformed_modes", "flutter_sweep", "gust_response", "linear_model", "linear_system",
-    "static_equilibrium", "StepResult", "TimeHistory",
+    "AeroelasticConvergenceError", "AeroelasticModel", "AeroelasticStepper", "BendingTest", "Checkpoint",
+    "CheckpointError", "CouplingSettings", "DeformedModes", "FlightCondition", "FlutterEvent",
+    "FlutterResult", "LinearModel", "LinearSettings", "ModelMismatchError", "StaticEquilibrium",
+    "StaticSettings", "StepResult", "StripMap", "StructuralModeError", "TimeHistory", "WingModel",
+    "bending_test", "cases", "deformed_modes", "flutter_sweep", "gust_response", "linear_model",
+    "linear_system", "section_incidence_deg", "solve_equilibrium", "static_equilibrium", "static_sweep",
 ]

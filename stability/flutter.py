@@ -13,13 +13,18 @@ tip deflection, where known) interpolated alike.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-__all__ = ["FlutterEvent", "FlutterResult", "select_structural_modes", "track_modes", "find_events",
-           "plot_vg", "plot_root_locus"]
+__all__ = ["FlutterEvent", "FlutterResult", "flutter_sweep", "select_structural_modes", "track_modes",
+           "find_events", "plot_vg", "plot_root_locus", "StructuralModeError"]
+
+
+class StructuralModeError(RuntimeError):
+    """Fewer oscillatory structural modes than asked to track were found at a speed."""
 
 
 @dataclass(frozen=True)
@@ -48,7 +53,9 @@ class FlutterResult:
     tracked : (n_v, n_modes) complex, the tracked eigenvalues.
     tip_deflection : (n_v,) m, tip z of the reference equilibrium at each speed.
     onsets : list of FlutterEvent, in order of speed.
-    settings : what made the sweep.
+    settings : what made the sweep: density, alpha_deg, deformed, n_modes, gravity, device,
+        ``linear`` (the LinearSettings) and per-speed ``timings``.
+    model : the AeroelasticModel of the sweep (None for a result built by hand).
     """
 
     velocities: np.ndarray
@@ -59,6 +66,7 @@ class FlutterResult:
     tip_deflection: np.ndarray
     onsets: list
     settings: dict = field(default_factory=dict)
+    model: object = field(default=None, repr=False)
 
     @property
     def flutter_speed(self) -> float | None:
@@ -189,3 +197,151 @@ def plot_root_locus(result: FlutterResult, ax=None, max_frequency_hz: float | No
     plt.colorbar(sc, ax=ax, label="speed (m/s)")
     ax.grid(True, alpha=0.3)
     return ax
+
+
+# ---------------------------------------------------------------------------- the sweep
+def flutter_sweep(
+    wing,
+    velocities,
+    density: float = 1.225,
+    alpha_deg: float | None = None,
+    deformed: bool = True,
+    n_tracked: int | None = None,
+    progress: bool = False,
+    gravity: bool = False,
+    device: str | None = None,
+    settings=None,
+    **options,
+) -> FlutterResult:
+    """Eigenvalues of the linear aeroelastic system over ``velocities``, tracked modes, damping
+    and frequency, onset and restabilisation speeds.
+
+    ``deformed=True`` re-solves the static equilibrium at every speed (each from the previous
+    one, on one model) and linearises about it, building one speed's model while the previous
+    one is reduced (:func:`_deformed_sweep`); ``deformed=False`` linearises the undeformed wing
+    once, at the median speed, and rescales that model to every speed
+    (:func:`~stability.aeroelastic.rescaled`).
+
+    Parameters
+    ----------
+    wing : WingModel or AeroelasticModel
+        The wing (a model is built once for the sweep).
+    velocities : (n_v,) array_like
+        Increasing free-stream speeds, m/s.
+    density : float
+        Air density, kg/m^3.
+    alpha_deg : float or None
+        Root pitch, deg (None: 0, or the model's).
+    deformed : bool
+        About each speed's static equilibrium, or the undeformed wing.
+    n_tracked : int or None
+        Modes followed (default ``n_modes``).
+    progress : bool
+        A progress bar over the speeds.
+    gravity : bool
+        Gravity on the beam's masses.
+    device : str or None
+        Warp device (None: "cpu", or the model's).
+    settings : LinearSettings or None
+        Of each speed's linear model. The default keeps the Krylov ROM in a deformed sweep
+        (``LinearSettings(balance_tol=None)``): each model serves one eigenvalue problem, which
+        costs less on the Krylov model than its balanced truncation does; ``LinearSettings()``
+        for the undeformed one.
+    **options
+        The fields of :class:`~stability.LinearSettings` as keywords (``n_modes``,
+        ``krylov_order``, ``damping_ratio``, ...).
+    """
+    from tqdm import tqdm
+
+    import aerowarp
+
+    from .aeroelastic import linear_model, rescaled
+    from .model import as_model
+    from .settings import LinearSettings, resolve
+
+    velocities = np.asarray(velocities, dtype=float)
+    if velocities.ndim != 1 or velocities.size < 2 or np.any(np.diff(velocities) <= 0):
+        raise ValueError("velocities must be an increasing 1-D array of at least two speeds")
+    model = as_model(wing, alpha_deg, device, "flutter_sweep")
+    if settings is None:
+        settings = LinearSettings(balance_tol=None) if deformed else LinearSettings()
+    settings = resolve(LinearSettings, settings, options, "flutter_sweep")
+    n_modes = settings.n_modes
+    n_tracked = n_tracked or n_modes
+    if n_tracked > n_modes:
+        raise ValueError(f"n_tracked ({n_tracked}) cannot exceed n_modes ({n_modes}): only structural "
+                         f"modes are tracked")
+
+    def modes(system, v):
+        """Eigenvalues and the tracked structural modes of one coupled system."""
+        t0 = time.perf_counter()
+        lam, vec = system.eigen()
+        na = system.n_aero
+        idx = select_structural_modes(lam, vec, slice(na, na + 2 * n_modes), n_tracked)
+        if idx.size < n_tracked:
+            raise StructuralModeError(f"only {idx.size} oscillatory structural modes at {v} m/s "
+                                      f"(n_tracked = {n_tracked})")
+        return lam, lam[idx], vec[na:na + n_modes, idx], time.perf_counter() - t0
+
+    speeds = tqdm(velocities, desc=f"flutter, {model.alpha_deg:g} deg", unit="speed", disable=not progress,
+                  leave=False)
+    base = None
+    if not deformed:  # one linearisation, rescaled to every speed
+        base = linear_model(model, float(np.median(velocities)), density, deformed=False, gravity=gravity,
+                            settings=settings)
+        results = []
+        with aerowarp.blas_threads(model.device):
+            for v in speeds:
+                t0 = time.perf_counter()
+                system = rescaled(base, v)
+                results.append((modes(system, v), 0.0, {"coupling": time.perf_counter() - t0}))
+    else:
+        results = _deformed_sweep(model, speeds, density, gravity, settings, modes)
+    eigs, picked, shapes, tips, timings = [], [], [], [], []
+    for (lam, lam_picked, shape, t_eig), tip, stage_timings in results:
+        eigs.append(lam)
+        picked.append(lam_picked)
+        shapes.append(shape)
+        tips.append(tip)
+        timings.append(dict(stage_timings, eigenvalues=t_eig))
+    tracked = track_modes(picked, shapes)
+    damping = -tracked.real / np.abs(tracked)
+    freq = tracked.imag / (2 * np.pi)
+    width = max(e.size for e in eigs)
+    all_eigs = np.full((velocities.size, width), np.nan, dtype=complex)
+    for i, e in enumerate(eigs):
+        all_eigs[i, : e.size] = e
+    events = find_events(velocities, damping, freq, np.array(tips))
+    info = dict(density=float(density), alpha_deg=model.alpha_deg, deformed=bool(deformed), n_modes=n_modes,
+                gravity=bool(gravity), device=model.device, linear=settings, timings=timings)
+    if base is not None:
+        info["linearisation_timings"] = base.timings
+    return FlutterResult(velocities, all_eigs, damping, freq, tracked, np.array(tips), events, info, model)
+
+
+def _deformed_sweep(model, speeds, density: float, gravity: bool, settings, modes) -> list:
+    """The deformed sweep as a two-stage pipeline over the speeds: the main thread solves the
+    equilibrium and builds the full-order linear model of one speed (Warp kernels, its own CPU
+    threads) while a worker reduces, couples and solves the eigenvalue problem of the speed
+    before (dense algebra on one BLAS thread), so the two share the cores. Each equilibrium
+    starts from the previous one, as in a plain loop; the results are the same.
+    Returns, per speed, ``(modes(...), tip deflection, timings)``."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import aerowarp
+
+    from .aeroelastic import linearise, reduce
+
+    def finish(stage):
+        lin = reduce(stage, settings)
+        return modes(lin.system, stage.velocity), lin.tip_deflection, lin.timings
+
+    eq, futures = None, []
+    with aerowarp.blas_threads(model.device), ThreadPoolExecutor(max_workers=1) as pool:
+        for v in speeds:
+            stage = linearise(model, model.condition(v, density, gravity), settings, True, eq)
+            eq = stage.equilibrium
+            if futures:
+                futures[-1].result()    # at most two speeds in flight: one reducing, one building
+            futures.append(pool.submit(finish, stage))
+        return [f.result() for f in futures]

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+import aerowarp
 import structures as st
 
 from .mapping import StripMap
@@ -33,21 +34,15 @@ __all__ = ["ModalStructure", "ring_transpose_matrix", "newmark_discrete"]
 
 
 def ring_transpose_matrix(n_chord: int, n_span: int) -> sp.csr_matrix:
-    """(3 n_v, 3 n_v) sparse matrix of StripMap.ring_transpose on flat vertex-force vectors."""
-    n_v = (n_chord + 1) * (n_span + 1)
-    rows, cols, vals = [], [], []
-    idx = np.arange(3 * n_v).reshape(n_chord + 1, n_span + 1, 3)
-    for i in range(n_chord):
-        for w, target in ((0.75, i), (0.25, i + 1)):
-            rows.append(idx[target].ravel())
-            cols.append(idx[i].ravel())
-            vals.append(np.full(idx[i].size, w))
-    for w, target in ((1.25, n_chord), (-0.25, n_chord - 1)):
-        rows.append(idx[target].ravel())
-        cols.append(idx[n_chord].ravel())
-        vals.append(np.full(idx[n_chord].size, w))
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(3 * n_v, 3 * n_v))
+    """(3 n_v, 3 n_v) sparse matrix of StripMap.ring_transpose on flat vertex-force vectors: the
+    transpose of ``aerowarp.ring_vertex_map`` on each of x, y, z.
+
+    Parameters
+    ----------
+    n_chord, n_span : int
+        Panels of the lattice (M, N).
+    """
+    return sp.kron(aerowarp.ring_vertex_map(n_chord, n_span).T, sp.identity(3), format="csr")
 
 
 @dataclass(frozen=True)

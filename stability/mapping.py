@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+import aerowarp
 import structures as st
-from structures._rotation import crv_to_matrix, matrix_to_crv
-from structures.beam import _shape_functions
-from structures.kinematics import rotated_work_hessian, rotation_derivative
+from structures import (crv_to_matrix, matrix_to_crv, rotated_work_hessian, rotation_derivative,
+                        shape_functions)
 
 __all__ = ["StripMap"]
 
@@ -61,13 +61,12 @@ class StripMap:
         s = np.asarray(span_fractions) * ends[-1]
         elem = np.clip(np.searchsorted(ends, s, side="right") - 1, 0, beam.n_elements - 1)
         xi = 2.0 * (s - ends[elem]) / lengths[elem] - 1.0
-        weights = np.vstack([_shape_functions(beam.element_nodes, np.array([x]))[0] for x in xi])
-        frames = np.zeros((s.size, 3, 3))
-        for j, (e, w) in enumerate(zip(elem, weights)):
-            conn = beam.elements[e]
-            c0 = beam.frames[conn[0]]
-            rel = matrix_to_crv(np.einsum("ji,njk->nik", c0, beam.frames[conn]))
-            frames[j] = c0 @ crv_to_matrix(w @ rel)
+        weights = shape_functions(beam.element_nodes, xi)[0]
+        conn = beam.elements[elem]                                    # (n_st, k)
+        c0 = beam.frames[conn[:, 0]]                                  # (n_st, 3, 3)
+        # the element's node frames relative to its first node's, their CRVs interpolated
+        rel = matrix_to_crv(np.einsum("sji,skjl->skil", c0, beam.frames[conn]))
+        frames = c0 @ crv_to_matrix(np.einsum("sk,skd->sd", weights, rel))
         frames = frames @ _rot_e1(np.asarray(twist_rad))
         offsets = np.zeros((len(chord_fractions), s.size, 3))
         offsets[:, :, 1] = (elastic_axis - np.asarray(chord_fractions))[:, None] * np.asarray(chord)[None, :]
@@ -177,16 +176,23 @@ class StripMap:
     def ring_transpose(ring_forces: np.ndarray) -> np.ndarray:
         """Forces at the vortex-ring vertices -> the work-equivalent forces at the lattice vertices.
 
-        Ring row i < M lies at 3/4 of vertex row i plus 1/4 of row i + 1; the last ring row at
-        5/4 of the trailing edge minus 1/4 of the row before (aerowarp.lattice.ring_vertices). The
-        map is linear, so its transpose carries the forces back with the same virtual work.
+        The transpose of the ring construction (``aerowarp.ring_vertex_map``: ring row i < M from
+        vertex rows i and i + 1, the last from the trailing edge and the row before, with the
+        weights ``aerowarp.lattice.RING_WEIGHTS`` and ``TRAILING_RING_WEIGHTS``): the map is
+        linear, so its transpose carries the forces back with the same virtual work.
+
+        Parameters
+        ----------
+        ring_forces : (n_chord + 1, n_span + 1, 3) array_like
+            Forces at the ring vertices, N, G frame.
         """
+        (lead, lag), (edge, before) = aerowarp.lattice.RING_WEIGHTS, aerowarp.lattice.TRAILING_RING_WEIGHTS
         f = np.asarray(ring_forces)
         out = np.zeros_like(f)
-        out[:-1] += 0.75 * f[:-1]
-        out[1:] += 0.25 * f[:-1]
-        out[-1] += 1.25 * f[-1]
-        out[-2] -= 0.25 * f[-1]
+        out[:-1] += lead * f[:-1]
+        out[1:] += lag * f[:-1]
+        out[-1] += edge * f[-1]
+        out[-2] += before * f[-1]
         return out
 
     def generalized_forces(self, state: st.BeamState | None, vertex_forces: np.ndarray) -> np.ndarray:

@@ -33,7 +33,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["ReducedSystem", "krylov_reduce", "balanced_truncation", "frequency_response_error"]
+__all__ = ["ReducedSystem", "krylov_reduce", "balanced_truncation", "frequency_response_error",
+           "convected_gust_maps", "ConvectedGustSystem", "WakeProfiles", "uniform_gust_map"]
 
 log = logging.getLogger(__name__)
 
@@ -129,7 +130,7 @@ def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, to
     tol : relative threshold below which a new direction counts as dependent (deflation).
     compression : optional ``expand(Y)`` (n_c, m) -> (n, m) with orthonormal columns and its
         adjoint ``compress(X)``, whose range holds the Krylov vectors (e.g.
-        :class:`~stability.aeroelastic.WakeProfiles` for the linear UVLM). The Gram-Schmidt
+        :class:`WakeProfiles` for the linear UVLM). The Gram-Schmidt
         runs in the n_c coordinates (the same basis, fewer operations) and ``V^T X`` is
         ``V_c^T compress(X)``. Every new block is checked to lie in the range (to 1e-10 of its
         largest column), else ValueError.
@@ -289,3 +290,227 @@ def frequency_response_error(full, rom: ReducedSystem, points) -> np.ndarray:
         h = np.asarray(full.frequency_response(z))
         out.append(np.abs(rom.frequency_response(z) - h).max() / np.abs(h).max())
     return np.array(out)
+
+
+# ---------------------------------------------------------------------------- the linear UVLM's inputs
+# The gust input of the linear UVLM (a delay line of its samples) and the compression of its wake
+# states that the Krylov reduction works in.
+
+def uniform_gust_map(n_vertices: int) -> np.ndarray:
+    """A uniform vertical gust velocity (m/s, +z) at every lattice vertex: (3 n_v, 1)."""
+    out = np.zeros((3 * n_vertices, 1))
+    out[2::3, 0] = 1.0
+    return out
+
+
+def convected_gust_maps(lattice, step_length: float, reference=None) -> np.ndarray:
+    """Vertex gust velocities of a vertical gust convected downstream, per delayed sample.
+
+    A frozen gust moving with the stream reaches a point at ``x`` the time ``(x - x_ref) / V``
+    after the reference point ``x_ref``. In steps of ``dt`` that is ``d = (x - x_ref) / (V dt)``,
+    ``V dt = step_length`` (m, one chordwise panel for the linear UVLM's default step). The gust
+    at a vertex at step k is the reference's gust ``g`` at the fractional delay ``d``, linearly
+    interpolated between the samples ``g[k - n]`` and ``g[k - n - 1]`` (``n = floor(d)``); a
+    vertex slightly upstream of the reference (``-1 < d < 0``, e.g. by twist) extrapolates from
+    ``g[k]`` and ``g[k - 1]``.
+
+    Parameters
+    ----------
+    lattice : the lattice (its vertices in the linear UVLM's input order).
+    step_length : m, the distance the stream travels in one step.
+    reference : (3,) m, G frame; default the root leading edge (vertex (0, 0) of the first
+        surface).
+
+    Returns
+    -------
+    (3 n_v, n_delays + 1): column j the vertex velocities (z components, m/s) per unit gust
+    velocity at the reference j steps earlier.
+    """
+    x = np.concatenate([g.reshape(-1, 3)[:, 0] for g in lattice.surfaces])
+    x_ref = float(lattice.surfaces[0][0, 0, 0] if reference is None else np.asarray(reference)[0])
+    if not step_length > 0:
+        raise ValueError(f"step_length must be positive, got {step_length}")
+    d = (x - x_ref) / step_length
+    if d.min() <= -1.0:
+        raise ValueError(f"the gust reference x = {x_ref:g} m lies {-d.min() * step_length:g} m "
+                         f"downstream of the lattice's most upstream vertex (at most one step allowed)")
+    n = np.maximum(np.floor(d).astype(int), 0)
+    f = d - n
+    out = np.zeros((3 * x.size, int(n.max()) + 2))
+    rows = 3 * np.arange(x.size) + 2
+    np.add.at(out, (rows, n), 1.0 - f)
+    np.add.at(out, (rows, n + 1), f)
+    if not np.any(out[:, -1]):
+        out = out[:, :-1]
+    return out
+
+
+class _DelayedOperator:
+    """``A_c = [[A, B_r], [0, S]]``: the aero state matrix with the delay line of the gust
+    samples ``r_j = g[k - j]`` (j = 1 .. n_d; ``S`` shifts them by one, ``r_1`` takes the input)."""
+
+    def __init__(self, A, B_delayed: np.ndarray):
+        self.inner = A
+        self.B_delayed = B_delayed
+        self.n_inner = B_delayed.shape[0]
+        self.n_delay = B_delayed.shape[1]
+        self.n_states = self.n_inner + self.n_delay
+        self.shape = (self.n_states, self.n_states)
+
+    def __matmul__(self, x):
+        x = np.asarray(x)
+        vector = x.ndim == 1
+        x = x[:, None] if vector else x
+        xa, r = x[:self.n_inner], x[self.n_inner:]
+        out = np.empty_like(x, dtype=np.result_type(x, np.float64))
+        out[:self.n_inner] = np.asarray(self.inner @ xa) + self.B_delayed @ r
+        if self.n_delay:
+            out[self.n_inner] = 0.0
+            out[self.n_inner + 1:] = r[:-1]
+        return out[:, 0] if vector else out
+
+
+class ConvectedGustSystem:
+    """The projected linear UVLM driven by one convected gust: a delay line of its samples.
+
+    ``system`` has the inputs ``[structural (p_s), g_0 .. g_nd]`` with ``g_j`` the reference
+    gust of j steps ago (the columns of :func:`convected_gust_maps`). Here the inputs are
+    ``[structural, g]`` with ``g`` the gust velocity at the reference point now, and the past
+    samples ``r_j = g[k - j]`` are states::
+
+        x[k+1] = A x[k] + B_s s[k] + B_0 g[k] + sum_j B_j r_j[k],   r_1[k+1] = g[k],  r_j[k+1] = r_{j-1}[k]
+        y[k]   = C x[k] + D_s s[k] + D_0 g[k] + sum_j D_j r_j[k]
+
+    It offers what :func:`~stability.reduction.krylov_reduce` needs (``A @ X``,
+    ``solve_shifted``) and ``frequency_response``. The delay line is exact for a gust sampled
+    at the steps; the fractional delays are linear interpolations between samples.
+    """
+
+    def __init__(self, system, n_structural: int):
+        n_s = int(n_structural)
+        B, D = np.asarray(system.B), np.asarray(system.D)
+        if not 0 <= n_s < B.shape[1]:
+            raise ValueError(f"n_structural must leave at least one gust column of {B.shape[1]}")
+        self.inner = system
+        self.dt = float(system.dt)
+        self.n_structural = n_s
+        n_d = B.shape[1] - n_s - 1
+        self.A = _DelayedOperator(system.A, np.ascontiguousarray(B[:, n_s + 1:]))
+        n = self.A.n_states
+        self.B = np.zeros((n, n_s + 1))
+        self.B[:B.shape[0]] = B[:, :n_s + 1]
+        if n_d:
+            self.B[B.shape[0], n_s] = 1.0
+        self.C = np.hstack([np.asarray(system.C), D[:, n_s + 1:]])
+        self.D = D[:, :n_s + 1].copy()
+
+    @property
+    def n_states(self) -> int:
+        return self.A.n_states
+
+    def solve_shifted(self, z, rhs) -> np.ndarray:
+        """``(z I - A_c)^{-1} rhs``: the delay line by forward substitution, then the UVLM's own."""
+        rhs = np.asarray(rhs)
+        vector = rhs.ndim == 1
+        rhs = rhs[:, None] if vector else rhs
+        na = self.A.n_inner
+        r = np.empty_like(rhs[na:], dtype=np.result_type(rhs, z, np.float64))
+        acc = 0.0
+        for j in range(r.shape[0]):
+            acc = (rhs[na + j] + acc) / z
+            r[j] = acc
+        xa = self.inner.solve_shifted(z, rhs[:na] + self.A.B_delayed @ r)
+        out = np.concatenate([xa, r], axis=0)
+        return out[:, 0] if vector else out
+
+    def frequency_response(self, z) -> np.ndarray:
+        """``C (zI - A)^{-1} B + D`` at the complex point z (q, p)."""
+        return self.C @ self.solve_shifted(z, self.B) + self.D
+
+
+class WakeProfiles:
+    """An isometric compression of the linear UVLM's states for its Krylov reduction.
+
+    The wake circulation of a frozen-wake UVLM only moves down its rows (``S``) and takes the
+    trailing edge's circulation at row 0 (``E``), so along the rows of every spanwise column the
+    wake part of ``B`` is a multiple of ``e_0`` (the input enters the bound circulation), and
+    that of ``(z I - A)^{-1} R`` is ``R_z`` (the rows' resolvent, ``(z I - S)^{-1}``) applied to
+    R's wake part plus a multiple of ``R_z e_0``. So the Krylov vectors of ``order`` moments at
+    ``points`` have wake parts in the span of the profiles ``R_z e_0, ..., R_z^order e_0``
+    (real and imaginary parts) times any spanwise vector: with ``T`` an orthonormal basis of
+    those profiles (L x q, q << L rows), ``expand`` maps ``[Gamma, c, rest]`` to
+    ``[Gamma, T c (per column), rest]`` and ``compress`` is its transpose.
+
+    ``operator`` is the UVLM's StateOperator (``system.A``, or ``system.A.inner`` of a
+    ConvectedGustSystem); ``n_states`` the system's (the StateOperator's and any states after
+    them, e.g. the gust's delay line, are kept as they are).
+    """
+
+    def __init__(self, operator, points, order: int, n_states: int):
+        lengths = {l for l, _ in operator.wake_shapes}
+        if len(lengths) != 1:
+            raise ValueError(f"WakeProfiles needs the same wake rows on every surface, got {sorted(lengths)}")
+        n_rows = lengths.pop()
+        # an orthonormal basis of the profiles, built as the Krylov spaces are (Arnoldi with
+        # two Gram-Schmidt passes): the raw powers R_z^i e_0 of nearby points are nearly
+        # dependent and would give their span only to a few digits
+        basis = np.zeros((n_rows, 0))
+
+        def add(v):
+            nonlocal basis
+            for _ in range(2):
+                v = v - basis @ (basis.T @ v)
+            norm = np.linalg.norm(v)
+            if norm > 1e-12 * np.sqrt(n_rows):
+                basis = np.column_stack([basis, v / norm])
+
+        for z in points:
+            z = complex(z)
+            q = np.eye(n_rows)[:, 0].astype(complex)
+            krylov = []
+            for _ in range(int(order)):
+                acc, out = 0.0, np.empty(n_rows, dtype=complex)
+                for r in range(n_rows):        # R_z: w_r = (v_r + w_{r-1}) / z
+                    acc = (q[r] + acc) / z
+                    out[r] = acc
+                for _ in range(2):             # complex Arnoldi: the same span, stably
+                    for k in krylov:
+                        out = out - k * np.vdot(k, out)
+                q = out / np.linalg.norm(out)
+                krylov.append(q)
+                add(q.real)
+                if abs(z.imag) >= 1e-14:
+                    add(q.imag)
+        self.profiles = basis                  # (L, q) orthonormal
+        self.n_bound = operator.n_bound
+        self.columns = [n for _, n in operator.wake_shapes]
+        self.n_rows = n_rows
+        self.n_states = int(n_states)
+        self.n_wake = operator.n_wake
+        q = self.profiles.shape[1]
+        self.n_compressed = self.n_states - self.n_wake + q * sum(self.columns)
+
+    def compress(self, x: np.ndarray) -> np.ndarray:
+        """(n_states, m) -> (n_compressed, m)."""
+        kb, kw, m = self.n_bound, self.n_wake, x.shape[1]
+        parts, start = [x[:kb]], kb
+        for n in self.columns:
+            block = x[start:start + self.n_rows * n].reshape(self.n_rows, n * m)
+            parts.append((self.profiles.T @ block).reshape(-1, m))
+            start += self.n_rows * n
+        parts.append(x[kb + kw:])
+        return np.concatenate(parts, axis=0)
+
+    def expand(self, y: np.ndarray) -> np.ndarray:
+        """(n_compressed, m) -> (n_states, m)."""
+        kb, m, q = self.n_bound, y.shape[1], self.profiles.shape[1]
+        out = np.empty((self.n_states, m))
+        out[:kb] = y[:kb]
+        src, dst = kb, kb
+        for n in self.columns:
+            block = y[src:src + q * n].reshape(q, n * m)
+            out[dst:dst + self.n_rows * n] = (self.profiles @ block).reshape(-1, m)
+            src += q * n
+            dst += self.n_rows * n
+        out[dst:] = y[src:]
+        return out

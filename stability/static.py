@@ -34,14 +34,13 @@ import numpy as np
 import aerowarp
 import structures as st
 
-from .mapping import StripMap
-from .wing import WingModel
+from .model import (MAX_INCIDENCE_DEG, STALL_WARNING, AeroelasticModel, FlightCondition, as_model)
+from .settings import StaticSettings, resolve
 
-__all__ = ["StaticEquilibrium", "static_equilibrium", "AeroelasticConvergenceError"]
+__all__ = ["StaticEquilibrium", "static_equilibrium", "static_sweep", "solve_equilibrium",
+           "AeroelasticConvergenceError", "section_incidence_deg"]
 
 log = logging.getLogger(__name__)
-
-GRAVITY = np.array([0.0, 0.0, -9.81])
 
 
 class AeroelasticConvergenceError(st.ConvergenceError):
@@ -54,12 +53,14 @@ class StaticEquilibrium:
 
     Attributes
     ----------
-    wing, velocity (m/s), density (kg/m^3), alpha_deg (root pitch), gravity (bool).
-    beam : the pitched beam the state belongs to.
+    model : the AeroelasticModel it belongs to (wing, pitched beam, strip maps, device).
+    condition : the FlightCondition (velocity, density, alpha_deg, gravity).
+    settings : the StaticSettings of the solve.
     beam_state : structures.BeamState at equilibrium (its loads are the aero and gravity loads).
     lattice : the deformed aerowarp.Lattice the loads were computed on (its shape is the one
         before the last structural update, which is below ``tol``).
     aero : the aerowarp.SteadySolution on it (circulation, vertex forces).
+    aero_loads : structures.Loads, the aerodynamic generalised forces on the beam.
     lift : N, component of the aerodynamic force normal to the free stream (+z), meshed half.
     aero_force : (3,) N, G frame, total aerodynamic force on the meshed half.
     root_force, root_moment : (3,) N, N m, G frame: the reaction the clamp exerts on the wing
@@ -68,16 +69,15 @@ class StaticEquilibrium:
         (pitched) position.
     iterations : coupling iterations. history : update norms per iteration.
     timings : seconds spent in "aero" and "structure".
+
+    ``wing``, ``velocity`` (m/s), ``density`` (kg/m^3), ``alpha_deg``, ``gravity``, ``beam``
+    (pitched) and ``strips`` read through to the model and the condition.
     """
 
-    wing: WingModel
-    velocity: float
-    density: float
-    alpha_deg: float
-    gravity: bool
-    beam: st.Beam
+    model: AeroelasticModel
+    condition: FlightCondition
+    settings: StaticSettings
     beam_state: st.BeamState
-    strips: StripMap
     lattice: aerowarp.Lattice
     aero: aerowarp.SteadySolution
     aero_loads: st.Loads
@@ -89,6 +89,34 @@ class StaticEquilibrium:
     iterations: int
     history: tuple = field(default=(), repr=False)
     timings: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def wing(self):
+        return self.model.wing
+
+    @property
+    def beam(self) -> st.Beam:
+        return self.model.beam
+
+    @property
+    def strips(self):
+        return self.model.strips
+
+    @property
+    def velocity(self) -> float:
+        return self.condition.velocity
+
+    @property
+    def density(self) -> float:
+        return self.condition.density
+
+    @property
+    def alpha_deg(self) -> float:
+        return self.condition.alpha_deg
+
+    @property
+    def gravity(self) -> bool:
+        return self.condition.gravity
 
     def plot(self, ax=None, show_lattice: bool = True):
         """3-D plot of the deformed wing, its lattice and its reference line; returns the axes."""
@@ -134,22 +162,6 @@ def _anderson(targets: list[np.ndarray], updates: list[np.ndarray]) -> np.ndarra
     return targets[-1] + d_tgt @ coef
 
 
-#: Largest section incidence (deg) the attached-flow vortex lattice is taken to be valid for.
-MAX_INCIDENCE_DEG = 15.0
-_STALL = "potential flow with an attached, flat wake is not valid for such angles (stall)"
-
-
-def _check_conditions(velocity: float, density: float, alpha_deg: float) -> None:
-    if not (np.isfinite(velocity) and velocity > 0):
-        raise ValueError(f"velocity must be positive (m/s), got {velocity}")
-    if not (np.isfinite(density) and density > 0):
-        raise ValueError(f"density must be positive (kg/m^3), got {density}")
-    if not np.isfinite(alpha_deg):
-        raise ValueError(f"alpha_deg must be finite, got {alpha_deg}")
-    if abs(alpha_deg) > MAX_INCIDENCE_DEG:
-        warnings.warn(f"alpha_deg = {alpha_deg}: {_STALL}", stacklevel=3)
-
-
 def section_incidence_deg(lattice: aerowarp.Lattice) -> np.ndarray:
     """Geometric incidence (deg, nose up) of each chordwise strip line of each surface to the
     free stream (+x): the angle from the stream to the chord line (leading to trailing edge),
@@ -164,52 +176,6 @@ def section_incidence_deg(lattice: aerowarp.Lattice) -> np.ndarray:
         out.append(np.degrees(np.arctan2(np.sum(np.cross(stream, chord) * span, axis=1),
                                          np.sum(stream * chord, axis=1))))
     return np.concatenate(out)
-
-
-def _strips(wing: WingModel, beam: st.Beam) -> StripMap:
-    return StripMap.build(beam, wing.span_fractions(), wing.chord, wing.elastic_axis,
-                          wing.chord_fractions(), np.radians(wing.twist_deg))
-
-
-def _coarse_wing(wing: WingModel) -> WingModel | None:
-    """The wing with half the panels each way (no fewer spanwise panels than beam elements), or
-    None where that is not at least twice as coarse."""
-    n_chord = max(1, wing.n_chord // 2)
-    n_span = max(wing.beam.n_elements, wing.n_span // 2)
-    if 2 * n_chord * n_span > wing.n_chord * wing.n_span:
-        return None
-    return wing.replace(n_chord=n_chord, n_span=n_span)
-
-
-#: (wing, pitched beam, strip map, coarse strip map or None) of recent (wing, angle) pairs: a
-#: sweep or a repeated solve builds them once (all are immutable).
-_MODELS: dict = {}
-
-
-def _pitched_model(wing: WingModel, alpha_deg: float) -> tuple[st.Beam, StripMap, StripMap | None]:
-    key = (id(wing), float(alpha_deg))
-    hit = _MODELS.get(key)
-    if hit is not None and hit[0] is wing:
-        return hit[1:]
-    beam = wing.pitched_beam(alpha_deg)
-    strips = _strips(wing, beam)
-    coarse = _coarse_wing(wing)
-    coarse = None if coarse is None else _strips(coarse, beam)
-    if len(_MODELS) >= 16:
-        _MODELS.clear()
-    _MODELS[key] = (wing, beam, strips, coarse)
-    return beam, strips, coarse
-
-
-def aero_loads(wing: WingModel, strips: StripMap, state: st.BeamState | None, velocity: float,
-               density: float, device: str, cache: aerowarp.SteadyCache | None = None):
-    """Steady UVLM on the shape of ``state``: (lattice, solution, beam nodal Loads)."""
-    vertices = strips.vertices(state)
-    lattice = aerowarp.Lattice.from_grid(vertices, symmetry=wing.symmetry)
-    sol = aerowarp.solve_steady(lattice, velocity=velocity, alpha_deg=0.0, density=density,
-                                device=device, cache=cache)
-    loads = strips.nodal_loads(state, sol.vertex_forces[0])
-    return lattice, sol, loads
 
 
 def _structural_solve(beam: st.Beam, loads: st.Loads, start: st.BeamState,
@@ -230,58 +196,94 @@ def _structural_solve(beam: st.Beam, loads: st.Loads, start: st.BeamState,
 
 
 def static_equilibrium(
-    wing: WingModel,
+    wing,
     velocity: float,
     density: float = 1.225,
-    alpha_deg: float = 0.0,
+    alpha_deg: float | None = None,
     gravity: bool = False,
-    tol: float = 1e-7,
-    max_iter: int = 200,
     initial: StaticEquilibrium | None = None,
-    device: str = "cpu",
-    memory: int = 5,
+    device: str | None = None,
     cache: aerowarp.SteadyCache | None = None,
+    settings: StaticSettings | None = None,
+    **options,
 ) -> StaticEquilibrium:
     """Static aeroelastic equilibrium of a wing in a uniform stream along +x.
 
     Parameters
     ----------
-    wing : the WingModel.
-    velocity : free-stream speed, m/s.
-    density : air density, kg/m^3.
-    alpha_deg : root pitch, nose up, deg (the free stream stays along +x).
-    gravity : whether gravity (-z, 9.81 m/s^2) acts on the beam's masses.
-    tol : convergence tolerance on the update of the beam's degrees of freedom, relative to the
-        largest of them (infinity norms).
-    max_iter : coupling iterations before giving up.
-    initial : an equilibrium of the same wing and angle to start from (a speed sweep).
-    device : Warp device of the aerodynamics ("cpu", "cuda:0").
-    memory : number of past iterations Anderson's acceleration combines (0: plain fixed point).
-    cache : the influence factors to start from, and to leave for the next solve: a sweep passes
+    wing : WingModel or AeroelasticModel
+        The wing; an AeroelasticModel built once serves many solves (a WingModel builds one).
+    velocity : float
+        Free-stream speed, m/s.
+    density : float
+        Air density, kg/m^3.
+    alpha_deg : float or None
+        Root pitch, nose up, deg (the free stream stays along +x); None: 0, or the model's.
+    gravity : bool
+        Whether gravity (-z, 9.81 m/s^2) acts on the beam's masses.
+    initial : StaticEquilibrium or None
+        An equilibrium of the same model (wing and angle) to start from (a speed sweep).
+    device : str or None
+        Warp device of the aerodynamics ("cpu", "cuda:0"); None: "cpu", or the model's.
+    cache : aerowarp.SteadyCache or None
+        The influence factors to start from, and to leave for the next solve: a sweep passes
         one ``aerowarp.SteadyCache(warm_start=True)`` from speed to speed and factors the
         influence matrix once instead of once a speed. By default the solve's own.
+    settings : StaticSettings or None
+        Tolerance, iteration limit and Anderson memory (defaults: ``StaticSettings()``).
+    **options
+        The fields of :class:`StaticSettings` (``tol``, ``max_iter``, ``memory``) as keywords.
 
     Raises
     ------
     AeroelasticConvergenceError
         If the coupled iteration does not converge in ``max_iter`` or diverges; with the history.
+    ModelMismatchError
+        If ``initial`` belongs to another wing, angle or lattice.
     """
-    _check_conditions(velocity, density, alpha_deg)
-    with aerowarp.blas_threads(device):     # once for all the iterations' solves
-        return _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_iter,
-                                   initial, device, memory, cache)
+    model = as_model(wing, alpha_deg, device, "static_equilibrium")
+    condition = model.condition(velocity, density, gravity)
+    settings = resolve(StaticSettings, settings, options, "static_equilibrium")
+    return solve_equilibrium(model, condition, settings, initial, cache)
 
 
-def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_iter, initial,
-                        device, memory, cache) -> StaticEquilibrium:
-    beam, strips, coarse = _pitched_model(wing, alpha_deg)
-    extra = st.Loads(gravity=GRAVITY) if gravity else st.Loads()
-    free = beam.free_dofs
+def solve_equilibrium(model: AeroelasticModel, condition: FlightCondition,
+                      settings: StaticSettings = StaticSettings(),
+                      initial: StaticEquilibrium | None = None,
+                      cache: aerowarp.SteadyCache | None = None) -> StaticEquilibrium:
+    """The static aeroelastic equilibrium of ``model`` at ``condition``: the work of
+    :func:`static_equilibrium` on a model built once.
+
+    Parameters
+    ----------
+    model : AeroelasticModel
+        The wing at its root angle on its device.
+    condition : FlightCondition
+        At the model's angle.
+    settings : StaticSettings
+        Tolerance, iteration limit, Anderson memory.
+    initial : StaticEquilibrium or None
+        An equilibrium of the same model to start from.
+    cache : aerowarp.SteadyCache or None
+        Influence factors handed from solve to solve (see :func:`static_equilibrium`).
+    """
+    model.check_condition(condition)
     if initial is not None:
-        if initial.beam.n_dof != beam.n_dof or initial.alpha_deg != alpha_deg:
-            raise ValueError("initial must be an equilibrium of the same wing at the same alpha_deg")
+        model.check_result(initial, "initial")
+    with aerowarp.blas_threads(model.device):     # once for all the iterations' solves
+        return _iterate(model, condition, settings, initial, cache)
+
+
+def _iterate(model: AeroelasticModel, condition: FlightCondition, settings: StaticSettings,
+             initial: StaticEquilibrium | None, cache: aerowarp.SteadyCache | None) -> StaticEquilibrium:
+    beam = model.beam
+    velocity = condition.velocity
+    extra = model.extra_loads(condition)
+    free = beam.free_dofs
+    coarse = model.coarse_strips is not None
+    if initial is not None:
         state = st.BeamState(beam, initial.beam_state.q, loads=initial.beam_state.loads)
-        coarse = None       # a nearby start: every iteration on the lattice itself
+        coarse = False      # a nearby start: every iteration on the lattice itself
     else:
         state = None
     settled = state         # the last structural equilibrium
@@ -292,14 +294,14 @@ def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_it
     # the influence factors of one iteration precondition the next, from its circulation
     if cache is None:
         cache = aerowarp.SteadyCache(warm_start=True)
-    for it in range(1, max_iter + 1):
+    for it in range(1, settings.max_iter + 1):
         t0 = time.perf_counter()
-        on_coarse = it == 1 and coarse is not None
+        on_coarse = it == 1 and coarse
         try:
             if on_coarse:
-                aero = aero_loads(wing, coarse, state, velocity, density, device)[2]
+                aero = model.aero_loads(state, condition, coarse=True)[2]
             else:
-                lattice, sol, aero = aero_loads(wing, strips, state, velocity, density, device, cache)
+                lattice, sol, aero = model.aero_loads(state, condition, cache)
         except aerowarp.lattice.SymmetryPlaneError as err:  # an iterate folded through the root
             if state is None:
                 raise
@@ -323,20 +325,20 @@ def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_it
         size = max(np.abs(target.q[free]).max(), 1e-12)
         history.append(float(np.abs(update).max() / size))
         log.debug("coupling iteration %d: relative update %.3e", it, history[-1])
-        if history[-1] <= tol and not on_coarse:
+        if history[-1] <= settings.tol and not on_coarse:
             break
         if not np.isfinite(history[-1]) or (it > 10 and history[-1] > 1e3 * min(history)):
             raise AeroelasticConvergenceError(f"coupled iteration diverges at {velocity} m/s", history)
         targets.append(target.q[free])
         updates.append(update)
-        del targets[:-(memory + 1)], updates[:-(memory + 1)]
+        del targets[:-(settings.memory + 1)], updates[:-(settings.memory + 1)]
         q = start.q.copy()
         q[free] = _anderson(targets, updates)
         state = st.BeamState(beam, q, loads=loads)
     else:
         raise AeroelasticConvergenceError(
-            f"coupled iteration did not converge in {max_iter} iterations at {velocity} m/s", history
-        )
+            f"coupled iteration did not converge in {settings.max_iter} iterations at {velocity} m/s",
+            history)
     # no further aerodynamic solve: the beam state is the structural answer to the last loads
     # (so the clamp reaction balances them exactly), the lattice and circulation those of the
     # shape the loads were computed on, within tol of it
@@ -345,12 +347,56 @@ def _static_equilibrium(wing, velocity, density, alpha_deg, gravity, tol, max_it
     if np.abs(incidence).max() > MAX_INCIDENCE_DEG:
         j = int(np.argmax(np.abs(incidence)))
         warnings.warn(f"at {velocity} m/s the equilibrium's sections meet the stream at up to "
-                      f"{incidence[j]:.1f} deg (strip line {j}): {_STALL}", stacklevel=3)
-    root_force, root_moment = st.assembler(beam).reactions(state.q, state.loads)
-    tip = beam.tip_node
-    lift = float(sol.force[2])
+                      f"{incidence[j]:.1f} deg (strip line {j}): {STALL_WARNING}", stacklevel=4)
+    root_force, root_moment = model.assembler.reactions(state.q, state.loads)
     return StaticEquilibrium(
-        wing, float(velocity), float(density), float(alpha_deg), bool(gravity), beam, state, strips,
-        lattice, sol, aero, lift, sol.force.copy(), root_force, root_moment,
-        state.displacements[tip].copy(), it, tuple(history), timings,
+        model, condition, settings, state, lattice, sol, aero, float(sol.force[2]), sol.force.copy(),
+        root_force, root_moment, state.displacements[beam.tip_node].copy(), it, tuple(history), timings,
     )
+
+
+def static_sweep(wing, speeds, alpha_deg: float | None = None, density: float = 1.225,
+                 gravity: bool = False, progress: bool = False, label: str = "",
+                 device: str | None = None, settings: StaticSettings | None = None,
+                 **options) -> list[StaticEquilibrium]:
+    """Static aeroelastic equilibria over ``speeds``, each started from the previous one (its
+    shape, and its influence factors as the preconditioner of the first solves), on one model.
+
+    Parameters
+    ----------
+    wing : WingModel or AeroelasticModel
+        The wing (a model is built once for the sweep).
+    speeds : sequence of float
+        Free-stream speeds, m/s, in the order they are solved.
+    alpha_deg : float or None
+        Root pitch, deg (None: 0, or the model's).
+    density : float
+        Air density, kg/m^3.
+    gravity : bool
+        Gravity on the beam's masses.
+    progress : bool
+        A progress bar with each speed's tip deflection.
+    label : str
+        The progress bar's title (default the wing's name).
+    device : str or None
+        Warp device (None: "cpu", or the model's).
+    settings : StaticSettings or None
+        As :func:`static_equilibrium`.
+    **options
+        The fields of :class:`StaticSettings` as keywords.
+
+    Returns
+    -------
+    list of StaticEquilibrium, one per speed.
+    """
+    from tqdm import tqdm
+
+    model = as_model(wing, alpha_deg, device, "static_sweep")
+    settings = resolve(StaticSettings, settings, options, "static_sweep")
+    out, eq, cache = [], None, aerowarp.SteadyCache(warm_start=True)
+    bar = tqdm(list(speeds), desc=label or model.wing.name, unit="speed", disable=not progress, leave=False)
+    for v in bar:
+        eq = solve_equilibrium(model, model.condition(v, density, gravity), settings, eq, cache)
+        out.append(eq)
+        bar.set_postfix_str(f"{v:g} m/s: tip z {eq.tip_displacement[2]:.4f} m, {eq.iterations} its")
+    return out

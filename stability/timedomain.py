@@ -26,106 +26,33 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time as _time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 import aerowarp
 import structures as st
-from aerowarp._far_wake import check_far_wake
 
-from .static import (GRAVITY, AeroelasticConvergenceError, StaticEquilibrium, _anderson,
-                     _check_conditions, static_equilibrium)
-from .wing import WingModel
+from .model import AeroelasticModel, FlightCondition, ModelMismatchError, as_model, fingerprint
+from .settings import CouplingSettings, resolve
+from .static import AeroelasticConvergenceError, StaticEquilibrium, _anderson, solve_equilibrium
 
-__all__ = ["CouplingSettings", "AeroelasticStepper", "Checkpoint", "StepResult", "TimeHistory",
-           "gust_response", "pazy_gust", "add_gust_arguments", "run_gust_cli"]
+__all__ = ["CouplingSettings", "AeroelasticStepper", "Checkpoint", "CheckpointError", "StepResult",
+           "TimeHistory", "gust_response"]
 
 log = logging.getLogger(__name__)
 
 
-# ---------------------------------------------------------------------------- settings
-@dataclass(frozen=True)
-class CouplingSettings:
-    """Settings of a coupled time-domain run.
-
-    Parameters
-    ----------
-    dt : float or None
-        Time step, s. ``None``: one chordwise panel per step at the free-stream speed,
-        ``mean chord / (n_chord V)``.
-    coupling : {"strong", "loose"}
-        Sub-iterations to ``tol`` each step, or one aero-structure pass.
-    free_wake : bool
-        Convect the wake with the local velocity (free stream, gust and induced) instead of the
-        free stream alone.
-    wake_length_chords : float or None
-        Length of the shed wake in mean chords (None: the wing's ``wake_length_chords``).
-    rho_inf : float
-        Spectral radius at infinite frequency of the generalised-alpha beam integrator, [0, 1];
-        1 adds no numerical damping (the trapezoidal rule).
-    tol, atol : float
-        Strong coupling: converged when the infinity norm of the change of the beam's free degrees
-        of freedom between passes is at most ``tol`` times the infinity norm of those dofs plus
-        ``atol`` (m, rad): a round-off floor for dofs near zero (a wing at rest at 0 deg).
-    max_subiterations : int
-        Passes per step before :class:`~stability.AeroelasticConvergenceError` (strong coupling).
-    gravity : bool
-        Gravity (-z, 9.81 m/s^2) on the beam's masses, in the equilibrium and in the run.
-    structural_rtol : float
-        Newton tolerance of the beam step (``structures.GeneralizedAlpha.rtol``).
-    trim : bool
-        Start from the static equilibrium with the run's finite wake (``n_wake`` rows) instead of
-        the horseshoe wake of :func:`~stability.static_equilibrium`: the undisturbed run then
-        stays at rest to round-off. Without it the loads change at the first step by the effect
-        of the wake's truncation (4 % of the lift on the Pazy wing with a 4-chord wake), which
-        starts a transient.
-    trim_tol : float
-        Convergence of the trim: relative update of the beam dofs (as ``static_equilibrium``).
-    far_wake : float or None
-        Agglomerate the far wake in the velocity it induces on the wing (``aerowarp.UnsteadyFlow``'s
-        ``far_wake``: blocks no larger than this times their distance from the trailing edge).
-        None (the default): every wake ring exact.  0.25 changes the Pazy wing's gust lift by
-        about 2e-4 of its peak, its tip rise by 6e-5 and its mean lift by 7e-5, and makes a step
-        with a 20-chord prescribed wake several times faster on a CPU (docs/uvlm.md).
-    """
-
-    dt: float | None = None
-    coupling: str = "strong"
-    free_wake: bool = False
-    wake_length_chords: float | None = None
-    rho_inf: float = 0.9
-    tol: float = 1e-6
-    atol: float = 1e-12
-    max_subiterations: int = 30
-    gravity: bool = False
-    structural_rtol: float = 1e-9
-    trim: bool = True
-    trim_tol: float = 1e-10
-    far_wake: float | None = None
-
-    def __post_init__(self):
-        if self.dt is not None and not (np.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"dt must be positive (s), got {self.dt}")
-        if self.coupling not in ("strong", "loose"):
-            raise ValueError(f"coupling must be 'strong' or 'loose', got {self.coupling!r}")
-        if self.wake_length_chords is not None and not self.wake_length_chords > 0:
-            raise ValueError(f"wake_length_chords must be positive, got {self.wake_length_chords}")
-        if not 0.0 <= self.rho_inf <= 1.0:
-            raise ValueError(f"rho_inf must be in [0, 1], got {self.rho_inf}")
-        if not (np.isfinite(self.tol) and self.tol > 0):
-            raise ValueError(f"tol must be positive, got {self.tol}")
-        if not (np.isfinite(self.atol) and self.atol >= 0):
-            raise ValueError(f"atol must be non-negative, got {self.atol}")
-        if int(self.max_subiterations) != self.max_subiterations or self.max_subiterations < 1:
-            raise ValueError(f"max_subiterations must be a positive integer, got {self.max_subiterations}")
-        check_far_wake(self.far_wake)   # early, before an equilibrium is computed for the run
-
-
 # ---------------------------------------------------------------------------- checkpoint
+class CheckpointError(ValueError):
+    """A checkpoint file that cannot be read (truncated, or not a checkpoint)."""
+
+
 @dataclass(frozen=True)
 class Checkpoint:
-    """Everything an :class:`AeroelasticStepper` needs to resume a run (host arrays).
+    """Everything an :class:`AeroelasticStepper` needs to resume a run (host arrays), and what
+    the run was, so that a stepper of another run refuses it.
 
     Attributes
     ----------
@@ -139,6 +66,10 @@ class Checkpoint:
     aero_steps : steps the UVLM state has taken. omega : Aitken relaxation factor carried over.
     lu_vertices : (n_chord + 1, n_span + 1, 3) m, G frame: the lattice whose influence matrix
         the UVLM's LU factors are of (empty: none); lu_age : steps since they were computed.
+    model_key : the AeroelasticModel's key (wing content and root angle; "" unknown).
+    velocity (m/s), density (kg/m^3), alpha_deg, gravity : the run's flight condition
+        (velocity NaN: unknown). dt : s, the time step. n_wake : wake rows.
+    gust_key : a hash of the gust ("" unknown).
     """
 
     step: int
@@ -157,21 +88,67 @@ class Checkpoint:
     lu_vertices: np.ndarray = field(default_factory=lambda: np.zeros(0))
     lu_age: int = 0
     loads_previous: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    model_key: str = ""
+    velocity: float = float("nan")
+    density: float = float("nan")
+    alpha_deg: float = float("nan")
+    gravity: bool = False
+    dt: float = float("nan")
+    n_wake: int = -1
+    gust_key: str = ""
+
+    _INTS = ("step", "aero_steps", "lu_age", "n_wake")
+    _FLOATS = ("time", "omega", "velocity", "density", "alpha_deg", "dt")
 
     def save(self, path) -> None:
-        """Write to an ``.npz`` file."""
+        """Write to an ``.npz`` file.
+
+        Parameters
+        ----------
+        path : str or path-like
+            The file (numpy adds ``.npz`` if missing).
+        """
         np.savez(path, **{k: np.asarray(getattr(self, k)) for k in self.__dataclass_fields__})
 
     @classmethod
     def load(cls, path) -> "Checkpoint":
-        """Read a file written by :meth:`save`."""
-        with np.load(path) as data:   # a field added since the file was written takes its default
-            values = {k: data[k] for k in cls.__dataclass_fields__ if k in data.files}
-        for k in ("step", "aero_steps", "lu_age"):
+        """Read a file written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or path-like
+            The ``.npz`` file.
+
+        Raises
+        ------
+        CheckpointError
+            If the file is truncated, damaged or not a checkpoint.
+        """
+        import zipfile
+
+        try:
+            with np.load(path) as data:   # a field added since the file was written takes its default
+                values = {k: data[k] for k in cls.__dataclass_fields__ if k in data.files}
+        except FileNotFoundError:
+            raise
+        except (zipfile.BadZipFile, EOFError, OSError, ValueError) as err:
+            raise CheckpointError(f"{path}: not a complete checkpoint file ({err})") from err
+        required = [f.name for f in dataclasses.fields(cls)
+                    if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+        missing = [k for k in required if k not in values]
+        if missing:
+            raise CheckpointError(f"{path}: not a checkpoint file (no {', '.join(missing)})")
+        for k in cls._INTS:
             if k in values:
                 values[k] = int(values[k])
-        for k in ("time", "omega"):
-            values[k] = float(values[k])
+        for k in cls._FLOATS:
+            if k in values:
+                values[k] = float(values[k])
+        for k in ("model_key", "gust_key"):
+            if k in values:
+                values[k] = str(values[k])
+        if "gravity" in values:
+            values["gravity"] = bool(values["gravity"])
         return cls(**values)
 
 
@@ -197,42 +174,52 @@ class AeroelasticStepper:
 
     Parameters
     ----------
-    wing : WingModel.
-    velocity : free-stream speed, m/s (along +x). density : kg/m^3.
-    alpha_deg : root pitch, deg, nose up.
-    gust : aerowarp.Gust or None; convected with the free stream.
-    settings : CouplingSettings.
-    device : Warp device of the lattice and wake ("cpu", "cuda:0").
-    equilibrium : a StaticEquilibrium of the same wing, speed, density and angle to start from
-        (computed if None).
+    wing : WingModel or AeroelasticModel
+        The wing (a WingModel builds its model at ``alpha_deg`` on ``device``).
+    velocity : float
+        Free-stream speed, m/s (along +x).
+    density : float
+        Air density, kg/m^3.
+    alpha_deg : float or None
+        Root pitch, deg, nose up (None: 0, or the model's).
+    gust : aerowarp.Gust or None
+        Convected with the free stream.
+    settings : CouplingSettings or None
+        Time step, coupling, wake, integrator (defaults: ``CouplingSettings()``).
+    device : str or None
+        Warp device of the lattice and wake ("cpu", "cuda:0"; None: "cpu", or the model's).
+    equilibrium : StaticEquilibrium or None
+        An equilibrium of the same model and flight condition (speed, density, angle and the
+        settings' gravity) to start from (computed if None).
 
     Attributes
     ----------
-    equilibrium, beam (pitched), strips (StripMap), integrator (structures.GeneralizedAlpha),
-    aero (aerowarp.UnsteadyState), flow (aerowarp.UnsteadyFlow), beam_state (current),
-    n_steps, time (s), timings (seconds in "aero", "structure", "coupling").
+    model (AeroelasticModel), condition (FlightCondition), equilibrium, beam (pitched),
+    strips (StripMap), integrator (structures.GeneralizedAlpha), aero (aerowarp.UnsteadyState),
+    flow (aerowarp.UnsteadyFlow), beam_state (current), n_steps, time (s), dt (s),
+    timings (seconds in "aero", "structure", "coupling").
     """
 
-    def __init__(self, wing: WingModel, velocity: float, density: float = 1.225, alpha_deg: float = 0.0,
+    def __init__(self, wing, velocity: float, density: float = 1.225, alpha_deg: float | None = None,
                  gust: aerowarp.Gust | None = None, settings: CouplingSettings | None = None,
-                 device: str = "cpu", equilibrium: StaticEquilibrium | None = None):
-        _check_conditions(velocity, density, alpha_deg)
+                 device: str | None = None, equilibrium: StaticEquilibrium | None = None):
+        model = as_model(wing, alpha_deg, device, "AeroelasticStepper")
         if gust is not None and not isinstance(gust, aerowarp.Gust):
             raise TypeError(f"gust must be an aerowarp.Gust, got {type(gust).__name__}")
-        settings = settings if settings is not None else CouplingSettings()
-        if not isinstance(settings, CouplingSettings):
-            raise TypeError(f"settings must be CouplingSettings, got {type(settings).__name__}")
-        self.wing, self.velocity, self.density, self.alpha_deg = wing, float(velocity), float(density), float(alpha_deg)
-        self.gust, self.settings, self.device = gust, settings, device
+        settings = resolve(CouplingSettings, settings, {}, "AeroelasticStepper")
+        condition = model.condition(velocity, density, settings.gravity)
+        self.model, self.condition = model, condition
+        self.wing, self.device = model.wing, model.device
+        self.velocity, self.density, self.alpha_deg = condition.velocity, condition.density, condition.alpha_deg
+        self.gust, self.settings = gust, settings
+        wing = model.wing
         if equilibrium is None:
-            equilibrium = static_equilibrium(wing, velocity, density, alpha_deg, gravity=settings.gravity,
-                                             device=device)
-        elif (equilibrium.velocity != self.velocity or equilibrium.alpha_deg != self.alpha_deg
-              or equilibrium.density != self.density or equilibrium.gravity != settings.gravity):
-            raise ValueError("equilibrium must be at the same velocity, density, alpha_deg and gravity")
+            equilibrium = solve_equilibrium(model, condition)
+        else:
+            model.check_result(equilibrium, "equilibrium", condition)
         self.equilibrium = equilibrium
-        self.beam = equilibrium.beam
-        self.strips = equilibrium.strips
+        self.beam = model.beam
+        self.strips = model.strips
         chord = float(np.mean(wing.chord))
         self.dt = float(settings.dt) if settings.dt is not None else chord / (wing.n_chord * self.velocity)
         wake_chords = settings.wake_length_chords or wing.wake_length_chords
@@ -242,7 +229,7 @@ class AeroelasticStepper:
                                           far_wake=settings.far_wake)
         self.integrator = st.GeneralizedAlpha(self.beam, self.dt, rho_inf=settings.rho_inf,
                                               rtol=settings.structural_rtol)
-        self._extra = st.Loads(gravity=GRAVITY) if settings.gravity else st.Loads()
+        self._extra = model.extra_loads(condition)
         self._free = self.beam.free_dofs
         self.timings = {"aero": 0.0, "structure": 0.0, "coupling": 0.0}
         # the steady flow of the start: no gust (a gust already over the wing at t = 0 is a
@@ -253,8 +240,9 @@ class AeroelasticStepper:
         else:
             q0, lattice = equilibrium.beam_state.q, equilibrium.lattice
             generalized, self.trim_history = np.array(equilibrium.aero_loads.generalized, dtype=float), ()
-        self.aero = aerowarp.UnsteadyState(lattice, self.flow, device=device, initial="steady")
+        self.aero = aerowarp.UnsteadyState(lattice, self.flow, device=model.device, initial="steady")
         self._lattice0 = lattice
+        self._gust_key = fingerprint(gust)
         loads = st.Loads(generalized=generalized) + self._extra
         self.beam_state = self.integrator.initial(st.BeamState(self.beam, q0, loads=loads), loads)
         self.initial_state = self.beam_state
@@ -267,7 +255,7 @@ class AeroelasticStepper:
         """Lattice and generalised aero forces (n_dof,) of the steady flow with the run's wake on
         the shape ``q`` (a step of a steady start: the flat wake stays as it is)."""
         shape = st.BeamState(self.beam, q)
-        lattice = aerowarp.Lattice.from_grid(self.strips.vertices(shape), symmetry=self.wing.symmetry)
+        lattice = self.model.lattice(shape)
         steady = aerowarp.UnsteadyState(lattice, self._still_flow, device=self.device, initial="steady")
         forces = aerowarp.step(steady)
         J = self.strips.jacobian(shape)
@@ -303,25 +291,62 @@ class AeroelasticStepper:
         return self.beam_state.time
 
     def checkpoint(self) -> Checkpoint:
-        """The current state, copied to the host."""
+        """The current state, copied to the host, with the run's identity (model, condition,
+        time step, wake length, gust)."""
         aero = self.aero.snapshot()
         s = self.beam_state
+        c = self.condition
         lu = np.zeros(0) if aero.lu_vertices is None else aero.lu_vertices[0].copy()
         return Checkpoint(self.n_steps, s.time, s.q.copy(), s.qd.copy(), s.qdd.copy(), s.accel.copy(),
                           self._loads_generalized.copy(), aero.lattice.surfaces[0].copy(),
                           aero.wake_vertices[0], aero.wake_gamma[0], aero.gamma_history, aero.n_steps,
                           self._omega, lu, aero.lu_age,
-                          np.zeros(0) if self._loads_previous is None else self._loads_previous.copy())
+                          np.zeros(0) if self._loads_previous is None else self._loads_previous.copy(),
+                          self.model.key, c.velocity, c.density, c.alpha_deg, c.gravity, self.dt,
+                          self.flow.n_wake, self._gust_key)
+
+    def _check_checkpoint(self, c: Checkpoint) -> None:
+        """Refuse a checkpoint of another run: wing, angle, condition, time step, wake, gust."""
+        if c.q.shape != (self.beam.n_dof,) or c.vertices.shape != self._lattice0.surfaces[0].shape:
+            raise ModelMismatchError("checkpoint does not belong to this wing (its beam or lattice "
+                                     "has another size)")
+        if c.wake.shape[0] != self.flow.n_wake + 1:
+            raise ModelMismatchError(f"checkpoint wake {c.wake.shape[0] - 1} rows, this run has {self.flow.n_wake}")
+        if not c.model_key:
+            warnings.warn("the checkpoint carries no record of its run (an older file): its wing, "
+                          "condition, time step and gust are not checked", stacklevel=3)
+            return
+        mine = self.condition
+        theirs = (c.velocity, c.density, c.alpha_deg, c.gravity)
+        differs = [f"{name} {a!r} (this run {b!r})" for name, a, b in
+                   zip(("model", "velocity", "density", "alpha_deg", "gravity", "dt", "gust"),
+                       (c.model_key, *theirs, c.dt, c.gust_key),
+                       (self.model.key, mine.velocity, mine.density, mine.alpha_deg, mine.gravity,
+                        self.dt, self._gust_key))
+                   if a != b]
+        if differs:
+            raise ModelMismatchError("checkpoint belongs to another run: " + ", ".join(differs))
 
     def restore(self, checkpoint: Checkpoint) -> None:
-        """Continue from ``checkpoint`` (of a stepper built with the same wing and settings)."""
+        """Continue from ``checkpoint``, which must be of a run of the same model, flight
+        condition, time step, wake length and gust.
+
+        Parameters
+        ----------
+        checkpoint : Checkpoint
+            From :meth:`checkpoint` or :meth:`Checkpoint.load`.
+
+        Raises
+        ------
+        ModelMismatchError
+            If the checkpoint belongs to another run.
+        """
         c = checkpoint
-        if c.q.shape != (self.beam.n_dof,) or c.vertices.shape != self._lattice0.surfaces[0].shape:
-            raise ValueError("checkpoint does not belong to this wing")
-        if c.wake.shape[0] != self.flow.n_wake + 1:
-            raise ValueError(f"checkpoint wake {c.wake.shape[0] - 1} rows, this run has {self.flow.n_wake}")
+        if not isinstance(c, Checkpoint):
+            raise TypeError(f"checkpoint must be a Checkpoint, got {type(c).__name__}")
+        self._check_checkpoint(c)
         lattice = self._lattice0.with_vertices((np.array(c.vertices),))
-        self.aero.restore(aerowarp.unsteady.UnsteadySnapshot(
+        self.aero.restore(aerowarp.UnsteadySnapshot(
             time=c.time, n_steps=c.aero_steps, lattice=lattice, gamma_history=np.array(c.gamma_history),
             wake_vertices=(np.array(c.wake),), wake_gamma=(np.array(c.wake_gamma),),
             lu_vertices=(np.array(c.lu_vertices),) if c.lu_vertices.size else None,
@@ -470,7 +495,7 @@ class AeroelasticStepper:
         clamped node's residual at the current state, elastic and inertia forces of the elements
         at the clamp less the loads applied there."""
         s = self.beam_state
-        return st.assembler(self.beam).reactions(s.q, s.loads, s.qd, s.qdd)
+        return self.model.assembler.reactions(s.q, s.loads, s.qd, s.qdd)
 
 
 # ---------------------------------------------------------------------------- history
@@ -495,7 +520,8 @@ class TimeHistory:
     beam_states : list of structures.BeamState at the output steps.
     wake : list of aerowarp Wake snapshots at the output steps (empty unless asked for).
     subiterations : (n_t,) coupling passes per output step (0 at t = 0).
-    equilibrium : the StaticEquilibrium the run started from.
+    equilibrium : the StaticEquilibrium the run started from (``model`` and ``condition`` read
+        through to it).
     settings : CouplingSettings. gust : the aerowarp.Gust. velocity (m/s), density, alpha_deg.
     dt : s. n_wake : wake rows. timings : seconds in "aero", "structure", "coupling", "total".
     """
@@ -518,6 +544,16 @@ class TimeHistory:
     dt: float = 0.0
     n_wake: int = 0
     timings: dict = field(default_factory=dict)
+
+    @property
+    def model(self) -> AeroelasticModel:
+        """The AeroelasticModel of the run (the equilibrium's)."""
+        return self.equilibrium.model
+
+    @property
+    def condition(self) -> FlightCondition:
+        """The FlightCondition of the run (the equilibrium's)."""
+        return self.equilibrium.condition
 
     @property
     def root_shear(self) -> np.ndarray:
@@ -608,46 +644,53 @@ class TimeHistory:
 
 # ---------------------------------------------------------------------------- driver
 def gust_response(
-    wing: WingModel,
+    wing,
     velocity: float,
     density: float,
-    alpha_deg: float,
+    alpha_deg: float | None,
     gust: aerowarp.Gust | None,
     duration: float,
-    dt: float | None = None,
-    device: str = "cpu",
-    coupling: str = "strong",
-    free_wake: bool = False,
-    wake_length_chords: float | None = None,
-    rho_inf: float = 0.9,
-    tol: float = 1e-6,
     output_every: int = 1,
     wake_snapshots: bool = False,
-    gravity: bool = False,
-    max_subiterations: int = 30,
-    trim: bool = True,
     equilibrium: StaticEquilibrium | None = None,
     progress: bool = False,
-    far_wake: float | None = None,
+    device: str | None = None,
+    settings: CouplingSettings | None = None,
+    **options,
 ) -> TimeHistory:
     """Nonlinear gust response of a wing from its static aeroelastic equilibrium.
 
     Parameters
     ----------
-    wing : WingModel.
-    velocity : free-stream speed, m/s, along +x. density : kg/m^3.
-    alpha_deg : root pitch, deg, nose up.
-    gust : aerowarp.Gust (OneMinusCosineGust, SharpEdgedGust, HarmonicGust, FrozenTurbulence, ...),
-        convected with the free stream from its front ``x0`` (m, G) at t = 0; None for no gust.
-    duration : simulated time, s (rounded up to whole steps).
-    dt : time step, s (default one chordwise panel per step at ``velocity``).
-    device : Warp device of the lattice and the wake for the whole run.
-    coupling, free_wake, wake_length_chords, rho_inf, tol, gravity, max_subiterations, trim,
-    far_wake : see :class:`CouplingSettings`.
-    output_every : store the histories every this many steps (t = 0 always).
-    wake_snapshots : store the wake at the output steps.
-    equilibrium : the StaticEquilibrium to start from (computed if None).
-    progress : tqdm progress bar with steps per second.
+    wing : WingModel or AeroelasticModel
+        The wing.
+    velocity : float
+        Free-stream speed, m/s, along +x.
+    density : float
+        Air density, kg/m^3.
+    alpha_deg : float or None
+        Root pitch, deg, nose up (None: 0, or the model's).
+    gust : aerowarp.Gust or None
+        OneMinusCosineGust, SharpEdgedGust, HarmonicGust, FrozenTurbulence, ..., convected with
+        the free stream from its front ``x0`` (m, G) at t = 0; None for no gust.
+    duration : float
+        Simulated time, s (rounded up to whole steps).
+    output_every : int
+        Store the histories every this many steps (t = 0 always).
+    wake_snapshots : bool
+        Store the wake at the output steps.
+    equilibrium : StaticEquilibrium or None
+        The equilibrium to start from, of the same model and condition (computed if None).
+    progress : bool
+        tqdm progress bar with steps per second.
+    device : str or None
+        Warp device of the lattice and the wake for the whole run (None: "cpu", or the model's).
+    settings : CouplingSettings or None
+        Time step, coupling, wake, integrator, gravity (defaults: ``CouplingSettings()``).
+    **options
+        The fields of :class:`CouplingSettings` as keywords (``dt``, ``coupling``,
+        ``free_wake``, ``wake_length_chords``, ``rho_inf``, ``tol``, ``gravity``,
+        ``max_subiterations``, ``trim``, ``far_wake``, ...).
 
     Returns
     -------
@@ -655,15 +698,13 @@ def gust_response(
     """
     from tqdm import tqdm
 
-    if not (np.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration must be positive (s), got {duration}")
-    if int(output_every) != output_every or output_every < 1:
-        raise ValueError(f"output_every must be a positive integer, got {output_every}")
-    settings = CouplingSettings(dt=dt, coupling=coupling, free_wake=free_wake,
-                                wake_length_chords=wake_length_chords, rho_inf=rho_inf, tol=tol,
-                                max_subiterations=max_subiterations, gravity=gravity, trim=trim,
-                                far_wake=far_wake)
+    if not (np.ndim(duration) == 0 and np.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be positive (s), got {duration!r}")
+    if isinstance(output_every, bool) or int(output_every) != output_every or output_every < 1:
+        raise ValueError(f"output_every must be a positive integer, got {output_every!r}")
+    settings = resolve(CouplingSettings, settings, options, "gust_response")
     stepper = AeroelasticStepper(wing, velocity, density, alpha_deg, gust, settings, device, equilibrium)
+    device = stepper.device
     n_steps = int(np.ceil(duration / stepper.dt - 1e-9))
     rec = _Recorder(wake_snapshots)
     lift0, force0 = stepper.initial_lift()
@@ -704,141 +745,3 @@ class _Recorder:
                            np.array(r["rf"]), np.array(r["rm"]), r["states"], r["wake"], np.array(r["sub"]),
                            stepper.equilibrium, stepper.settings, stepper.gust, stepper.velocity,
                            stepper.density, stepper.alpha_deg, stepper.dt, stepper.flow.n_wake, timings)
-
-
-# ---------------------------------------------------------------------------- command line
-def _summary_rows(hist: TimeHistory) -> list[list[str]]:
-    rows = []
-    for name, values, unit, scale in (("tip z", hist.tip_displacement[:, 2], "mm", 1e3),
-                                      ("lift", hist.lift, "N", 1.0),
-                                      ("root shear", hist.root_shear, "N", 1.0),
-                                      ("root bending", hist.root_bending_moment, "N m", 1.0)):
-        inc = values - values[0]
-        k = int(np.argmax(np.abs(inc)))
-        rows.append([f"{name} ({unit})", f"{scale * values[0]:.4g}", f"{scale * inc[k]:+.4g}",
-                     f"{hist.time[k]:.4f}", f"{100 * inc[k] / values[0]:+.2f}" if values[0] else "-"])
-    return rows
-
-
-def _print_summary(hist: TimeHistory, title: str) -> None:
-    header = ["quantity", "static", "peak change", "at t (s)", "change %"]
-    rows = _summary_rows(hist)
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
-    print(f"\n{title}")
-    print("  ".join(h.rjust(w) for h, w in zip(header, widths)))
-    for r in rows:
-        print("  ".join(c.rjust(w) for c, w in zip(r, widths)))
-    t = hist.timings
-    print(f"{hist.time.size - 1} output steps, dt {hist.dt:.3g} s, wake {hist.n_wake} rows, "
-          f"{hist.steps_per_second:.1f} steps/s (aero {t['aero']:.1f} s, structure {t['structure']:.1f} s, "
-          f"coupling {t['coupling']:.1f} s), mean passes {hist.subiterations[1:].mean():.2f}")
-
-
-def pazy_gust(out_dir, progress: bool = True, n_chord: int = 8, n_span: int = 30,
-              wake_length_chords: float = 5.0, duration: float = 0.25, device: str = "cpu") -> TimeHistory:
-    """The main job's gust case: the Pazy wing (skin on) at 30 m/s, 5 deg, a 1-cos gust 10 chords
-    long of 1 % of the free stream, its front at the leading edge at t = 0; strong coupling,
-    prescribed wake. Prints a table of the peak changes and writes ``pazy_gust_response.png``
-    in ``out_dir``. The lattice defaults (M = 8, N = 30, 5-chord wake) keep it to minutes on a
-    laptop CPU. Returns the TimeHistory."""
-    import pathlib
-
-    from .cases import pazy
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    speed, alpha, chord = 30.0, 5.0, 0.1
-    wing = pazy(skin=True, n_chord=n_chord, n_span=n_span, wake_length_chords=wake_length_chords)
-    gust = aerowarp.OneMinusCosineGust(length=10 * chord, amplitude=0.01 * speed, x0=-wing.elastic_axis * chord)
-    hist = gust_response(wing, speed, 1.225, alpha, gust, duration, device=device, progress=progress)
-    _print_summary(hist, f"Pazy gust response: {speed:g} m/s, {alpha:g} deg, 1-cos {10:g} chords, "
-                         f"{0.01 * speed:g} m/s, M={n_chord} N={n_span}")
-    fig = hist.plot()
-    path = out / "pazy_gust_response.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    print(f"plot: {path.resolve()}")
-    return hist
-
-
-_GUSTS = ("1-cos", "sharp", "harmonic", "turbulence")
-
-
-def add_gust_arguments(parser) -> None:
-    """Arguments of ``aerowarp gust`` on an argparse (sub)parser."""
-    from ._cli_args import add_condition_arguments
-
-    add_condition_arguments(parser, n_chord=8, n_span=30)
-    parser.add_argument("--gust", choices=_GUSTS, default="1-cos", help="gust shape")
-    parser.add_argument("--gust-length", type=float, default=10.0,
-                        help="1-cos length, harmonic wavelength or turbulence length scale, chords")
-    parser.add_argument("--gust-amplitude", type=float, default=0.01,
-                        help="peak (or rms for turbulence) gust speed, fraction of the free stream")
-    parser.add_argument("--seed", type=int, default=0, help="turbulence seed")
-    parser.add_argument("--duration", type=float, required=True, help="simulated time, s")
-    parser.add_argument("--dt", type=float, default=None, help="time step, s (default: a panel per step)")
-    parser.add_argument("--coupling", choices=["strong", "loose"], default="strong")
-    parser.add_argument("--free-wake", action="store_true", help="free wake (wake-on-wake induction)")
-    parser.add_argument("--wake-chords", type=float, default=10.0, help="wake length, chords")
-    parser.add_argument("--far-wake", type=float, default=None, metavar="RATIO",
-                        help="agglomerate the far wake seen by the wing: blocks up to RATIO times "
-                             "their distance from the trailing edge (e.g. 0.25; default exact)")
-    parser.add_argument("--rho-inf", type=float, default=0.9, help="generalised-alpha spectral radius")
-    parser.add_argument("--gif", action="store_true", help="also write frames and a GIF of the shapes")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _gust_from_args(args, chord: float, elastic_axis: float, duration: float, dt: float):
-    speed = args.velocity
-    amp = args.gust_amplitude * speed
-    length = args.gust_length * chord
-    x0 = -elastic_axis * chord
-    if args.gust == "1-cos":
-        return aerowarp.OneMinusCosineGust(length=length, amplitude=amp, x0=x0)
-    if args.gust == "sharp":
-        return aerowarp.SharpEdgedGust(amplitude=amp, x0=x0)
-    if args.gust == "harmonic":
-        return aerowarp.HarmonicGust(amplitude=amp, wavelength=length, x0=x0)
-    return aerowarp.von_karman_turbulence(sigma=amp, length_scale=length, speed=speed,
-                                          duration=duration + 4 * chord / speed, dt=dt, seed=args.seed, x0=x0)
-
-
-def run_gust_cli(args) -> TimeHistory:
-    """``aerowarp gust``: one wing and gust from the parsed arguments of :func:`add_gust_arguments`;
-    prints the table, writes ``gust_response.png`` (and frames / a GIF with ``--gif``)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .cases import goland, pazy
-
-    if args.wing == "pazy":
-        wing = pazy(skin=args.skin == "on", tip_mass=args.tip_mass, n_chord=args.n_chord, n_span=args.n_span,
-                    wake_length_chords=args.wake_chords)
-    else:
-        wing = goland(n_chord=args.n_chord, n_span=args.n_span, wake_length_chords=args.wake_chords)
-    chord = float(np.mean(wing.chord))
-    dt = args.dt or chord / (wing.n_chord * args.velocity)
-    gust = _gust_from_args(args, chord, wing.elastic_axis, args.duration, dt)
-    hist = gust_response(wing, args.velocity, args.density, args.alpha, gust, args.duration, dt=args.dt,
-                         device=args.device, coupling=args.coupling, free_wake=args.free_wake,
-                         rho_inf=args.rho_inf, gravity=args.gravity, progress=not args.no_progress,
-                         far_wake=args.far_wake)
-    _print_summary(hist, f"{wing.name}: {args.velocity:g} m/s, {args.alpha:g} deg, {args.gust} gust")
-    args.out.mkdir(parents=True, exist_ok=True)
-    fig = hist.plot()
-    path = args.out / "gust_response.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    print(f"plot: {path.resolve()}")
-    if args.gif:
-        every = max(1, hist.time.size // 60)
-        hist.frames(args.out / "gust_frames", scale=10.0, gif="gust.gif", every=every)
-        print(f"frames and GIF: {(args.out / 'gust_frames').resolve()}")
-    return hist

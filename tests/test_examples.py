@@ -43,8 +43,7 @@ def test_gust_example(capsys):
     # a 1 % upward gust: the lift rises by about the quasi-steady rigid-wing value, less the
     # Kuessner lag (the 10-chord gust peaks at 0.017 s; its lift reaches about 90 % by then)
     wing = stability.cases.pazy(skin=True, n_chord=4, n_span=15)
-    lat = aerowarp.Lattice.from_grid(stability.static._strips(wing, wing.pitched_beam(5.0)).vertices(None),
-                                     symmetry=True)
+    lat = stability.AeroelasticModel(wing, 5.0).lattice(None)
     da = np.degrees(np.arctan(0.01))
     quasi = (aerowarp.solve_steady(lat, 30.0, da, 1.225).lift - aerowarp.solve_steady(lat, 30.0, 0.0, 1.225).lift)
     rise = hist.lift.max() - hist.lift[0]

@@ -7,10 +7,10 @@ import aerowarp
 import stability
 import structures as st
 from aerowarp.linear import LinearUVLM
-from stability.aeroelastic import _gust_map, linear_model, rescaled
+from stability.aeroelastic import linear_model, rescaled
 from stability.flutter import select_structural_modes
 from stability.linear import ModalStructure
-from stability.reduction import balanced_truncation, frequency_response_error, krylov_reduce
+from stability.reduction import balanced_truncation, frequency_response_error, krylov_reduce, uniform_gust_map
 from stability.statespace import couple
 
 
@@ -61,13 +61,12 @@ def test_rescaled_model_equals_a_rebuilt_one():
 
 def _small_pazy_models(velocity, n_modes=6):
     wing = stability.cases.pazy(skin=True, n_chord=8, n_span=15)
-    beam = wing.pitched_beam(0.0)
-    strips = stability.static._strips(wing, beam)
-    lattice = aerowarp.Lattice.from_grid(strips.vertices(None), symmetry=True)
+    model = stability.AeroelasticModel(wing, 0.0)
+    beam, strips, lattice = model.beam, model.strips, model.lattice(None)
     ms = ModalStructure.build(beam, st.BeamState.undeformed(beam), strips, None, n_modes=n_modes)
     lin = LinearUVLM(lattice, np.array([velocity, 0.0, 0.0]), 1.225, 80)
     n_v = ms.vertex_gain.shape[0] // 3
-    return ms, lin.project((ms.vertex_gain, ms.vertex_gain, _gust_map(n_v)), ms.ring_force_gain)
+    return ms, lin.project((ms.vertex_gain, ms.vertex_gain, uniform_gust_map(n_v)), ms.ring_force_gain)
 
 
 def _torsion_eigenvalue(system, n_modes):

@@ -209,7 +209,7 @@ def _linear_about(stepper, n_modes=16):
     equilibrium with the run's finite wake, which differs from the horseshoe-wake equilibrium
     ``linear_model`` re-solves by the wake truncation: 4 % of the loads with a 4-chord wake)."""
     from aerowarp.linear import LinearUVLM
-    from stability.aeroelastic import _gust_map
+    from stability.reduction import uniform_gust_map
     from stability.linear import ModalStructure
     from stability.reduction import krylov_reduce
     from stability.statespace import couple
@@ -219,7 +219,7 @@ def _linear_about(stepper, n_modes=16):
     structure = ModalStructure.build(stepper.beam, stepper.initial_state, stepper.strips, ring, n_modes=n_modes)
     lin = LinearUVLM(lattice, np.array([stepper.velocity, 0.0, 0.0]), stepper.density, stepper.flow.n_wake)
     n_v = structure.vertex_gain.shape[0] // 3
-    projected = lin.project((structure.vertex_gain, structure.vertex_gain, _gust_map(n_v)),
+    projected = lin.project((structure.vertex_gain, structure.vertex_gain, uniform_gust_map(n_v)),
                             structure.ring_force_gain)
     b = 0.5 * float(np.mean(stepper.wing.chord))
     points = tuple(np.exp(1j * k * stepper.velocity * projected.dt / b) for k in (0.0, 0.4, 1.2))

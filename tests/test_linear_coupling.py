@@ -144,7 +144,7 @@ def test_wake_profile_compression_gives_the_same_rom():
     from 12 to 2 profiles per point and moment."""
     import aerowarp
     from aerowarp.linear import LinearUVLM
-    from stability.aeroelastic import ConvectedGustSystem, WakeProfiles, convected_gust_maps
+    from stability.reduction import ConvectedGustSystem, WakeProfiles, convected_gust_maps
 
     lat = aerowarp.Lattice.rectangular(semi_span=0.5, chord=0.2, n_chord=4, n_span=3, symmetry=True)
     lin = LinearUVLM(lat, np.array([10.0, 0.0, 0.0]), 1.225, 12)

@@ -8,7 +8,7 @@ import aerowarp
 import stability
 import structures as st
 from aerowarp.linear import LinearUVLM
-from stability.aeroelastic import ConvectedGustSystem, convected_gust_maps
+from stability.reduction import ConvectedGustSystem, convected_gust_maps
 
 
 def test_delays_count_panels_travelled():

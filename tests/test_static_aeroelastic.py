@@ -261,9 +261,8 @@ def test_section_incidence_and_its_validity_warning():
     60 m/s: no linear divergence stops the nonlinear wing, which bends up to a large-deflection
     equilibrium with its mid-span sections at 15.9 deg."""
     wing = stability.cases.pazy(skin=True, n_span=30)
-    strips = stability.static._strips(wing, wing.pitched_beam(7.0))
-    rigid = aerowarp.Lattice.from_grid(strips.vertices(None), symmetry=True)
-    np.testing.assert_allclose(stability.static.section_incidence_deg(rigid), 7.0, atol=1e-12)
+    rigid = stability.AeroelasticModel(wing, 7.0).lattice(None)
+    np.testing.assert_allclose(stability.section_incidence_deg(rigid), 7.0, atol=1e-12)
     aft = wing.replace(elastic_axis=0.95)
     with pytest.warns(UserWarning, match="sections meet the stream at up to 15.9 deg"):
         eq = stability.static_equilibrium(aft, velocity=60.0, alpha_deg=5.0, max_iter=40)

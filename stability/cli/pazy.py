@@ -1,41 +1,26 @@
-"""Command line: ``aerowarp pazy`` runs the Pazy wing analysis on the built-in model;
-``aerowarp static`` one static aeroelastic equilibrium; ``aerowarp flutter`` one wing's flutter
-sweep; ``aerowarp gust`` one gust response."""
+"""The main job, ``aerowarp pazy``: the Pazy wing analysis on the built-in model (modes, bending
+test, deformed modes, static aeroelastic curves, the flutter study, a gust response), tables on
+the terminal beside the published results, plots and a CSV in the output folder."""
 
 from __future__ import annotations
 
-import argparse
-import logging
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+import aerowarp
 import structures as st
 
-from . import _reference
-from ._cli_args import add_condition_arguments
-from .structural import bending_test, deformed_modes
+from .. import _reference
+from ..cases import pazy
+from ..flutter import flutter_sweep, plot_root_locus, plot_vg
+from ..static import static_sweep
+from ..structural import bending_test, deformed_modes
+from ..timedomain import TimeHistory, gust_response
+from ._output import pyplot, print_gust_summary, print_table
 
 MODE_COLUMNS = ["OOP1_Hz", "OOP2_Hz", "T1_Hz", "OOP3_Hz", "IP1_Hz"]
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _print_table(title: str, header: list[str], rows: list[list], out=sys.stdout) -> None:
-    widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) for i, h in enumerate(header)]
-    print(f"\n{title}", file=out)
-    print("  ".join(str(h).rjust(w) for h, w in zip(header, widths)), file=out)
-    for r in rows:
-        print("  ".join(str(c).rjust(w) for c, w in zip(r, widths)), file=out)
 
 
 def pazy_modes(out_dir: Path) -> dict:
@@ -57,7 +42,7 @@ def pazy_modes(out_dir: Path) -> dict:
         nast = next(r for r in refs if r["skin"] == tag and r["source"] == "UM/NAST")
         diff = [100 * (f / float(nast[c]) - 1) for f, c in zip(m.frequencies_hz, MODE_COLUMNS)]
         rows.append(["  difference to UM/NAST, %", *[f"{d:+.2f}" for d in diff], ""])
-    _print_table("Pazy wing, unloaded natural frequencies (Hz), no gravity, clamped root",
+    print_table("Pazy wing, unloaded natural frequencies (Hz), no gravity, clamped root",
                  ["model", "OOP1", "OOP2", "T1", "OOP3", "IP1", "our mode types"], rows)
     return results
 
@@ -70,11 +55,11 @@ def pazy_bending(out_dir: Path) -> dict:
     test = bending_test(beam, masses, offset_B=offset, fit_up_to=1.0)
     rows = [[f"{m:.2f}", f"{100 * w:.2f}", f"{100 * (w - test.tip_displacement[0]):.2f}"]
             for m, w in zip(test.masses, test.tip_displacement)]
-    _print_table("Pazy bending test (skin on, tip mass at mid-chord, gravity)",
+    print_table("Pazy bending test (skin on, tip mass at mid-chord, gravity)",
                  ["mass kg", "tip z cm", "z - z(0) cm"], rows)
     print(f"slope up to 1 kg: {100 * test.slope_m_per_kg:.2f} cm/kg "
           "(SHARPy -10.35 cm/kg, Technion experiment -10.98 cm/kg)")
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(test.masses, 100 * (test.tip_displacement - test.tip_displacement[0]), "o-", label="aerowarp")
     mm = np.array([0.0, 1.0])
@@ -93,7 +78,7 @@ def pazy_bending(out_dir: Path) -> dict:
 
 def pazy_deformed_modes(out_dir: Path, n_load: int = 21) -> dict:
     """Frequencies against tip deflection under a tip follower force, both skins (seed Fig. 9)."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
     out = {}
     for ax, skin in zip(axes, (True, False)):
@@ -113,7 +98,7 @@ def pazy_deformed_modes(out_dir: Path, n_load: int = 21) -> dict:
         ax.grid(True, alpha=0.3)
         rows = [[f"{100 * w / span:.1f}", *[f"{f:.2f}" for f in fr]]
                 for w, fr in zip(d.tip_displacement[::4], d.frequencies_hz[::4])]
-        _print_table(f"Pazy deformed modes, skin {'on' if skin else 'off'} (Hz)", ["tip % span", *labels], rows)
+        print_table(f"Pazy deformed modes, skin {'on' if skin else 'off'} (Hz)", ["tip % span", *labels], rows)
     axes[0].set_ylabel("frequency (Hz)")
     axes[0].legend()
     fig.tight_layout()
@@ -125,30 +110,8 @@ def pazy_deformed_modes(out_dir: Path, n_load: int = 21) -> dict:
 STATIC_SPEEDS = [10.0, 20.0, 30.0, 40.0, 50.0, 55.0, 60.0, 70.0]
 
 
-def static_sweep(wing, speeds, alpha_deg: float, density: float = 1.225, gravity: bool = False,
-                 progress: bool = True, label: str = "") -> list:
-    """Static aeroelastic equilibria over ``speeds`` (m/s), each started from the previous one
-    (its shape, and its influence factors as the preconditioner of the first solves)."""
-    from tqdm import tqdm
-
-    import aerowarp
-
-    from .static import static_equilibrium
-
-    out, eq, cache = [], None, aerowarp.SteadyCache(warm_start=True)
-    bar = tqdm(speeds, desc=label or wing.name, unit="speed", disable=not progress, leave=False)
-    for v in bar:
-        eq = static_equilibrium(wing, velocity=v, density=density, alpha_deg=alpha_deg,
-                                gravity=gravity, initial=eq, cache=cache)
-        out.append(eq)
-        bar.set_postfix_str(f"{v:g} m/s: tip z {eq.tip_displacement[2]:.4f} m, {eq.iterations} its")
-    return out
-
-
 def pazy_static(out_dir: Path, progress: bool = True) -> dict:
     """Tip deflection against speed at 5 and 7 deg for both skins, beside the published curves."""
-    from .cases import pazy
-
     refs = _reference.table("pazy_static_aeroelastic_5deg")
     cols = [f"w_tip_m_at_{int(v)}ms" for v in STATIC_SPEEDS]
     results = {}
@@ -166,9 +129,9 @@ def pazy_static(out_dir: Path, progress: bool = True) -> dict:
         for ref in refs:
             if ref["skin"] == tag:
                 rows.append([f"  {ref['source']}", ref["aoa_deg"], *[ref[c] or "-" for c in cols]])
-    _print_table("Pazy static aeroelastic tip displacement (m), rho 1.225, no gravity, M=16 N=60",
+    print_table("Pazy static aeroelastic tip displacement (m), rho 1.225, no gravity, M=16 N=60",
                  ["model", "alpha", *[f"{v:g} m/s" for v in STATIC_SPEEDS]], rows)
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
     for ax, skin in zip(axes, (True, False)):
         tag = "on" if skin else "off"
@@ -196,11 +159,7 @@ def pazy_flutter(out_dir: Path, angles=FLUTTER_ANGLES, speed_step: float = 2.0, 
     onset and restabilisation speeds over the root angle (skin on and off), tables, a CSV and plots."""
     import csv
 
-    from .aeroelastic import flutter_sweep
-    from .cases import pazy
-    from .flutter import plot_root_locus, plot_vg
-
-    plt = _plt()
+    plt = pyplot()
     rows = []
     ref = _reference.table("pazy_flutter_straight")
     for skin, tip_mass in ((True, False), (False, False), (True, True)):
@@ -217,7 +176,7 @@ def pazy_flutter(out_dir: Path, angles=FLUTTER_ANGLES, speed_step: float = 2.0, 
             axes[0].set_title("Pazy straight wing, skin on (undeformed, 0 deg)")
             axes[0].figure.savefig(out_dir / "pazy_vg_straight.png", dpi=120)
             plt.close(axes[0].figure)
-    _print_table("Pazy straight (undeformed) wing flutter, M=16 N=30, 10-chord wake, 16 modes",
+    print_table("Pazy straight (undeformed) wing flutter, M=16 N=30, 10-chord wake, 16 modes",
                  ["case", "onset m/s", "freq Hz", "SHARPy m/s", "SHARPy Hz"], rows)
 
     speeds = np.arange(20.0, 80.0 + 1e-9, speed_step)
@@ -243,7 +202,7 @@ def pazy_flutter(out_dir: Path, angles=FLUTTER_ANGLES, speed_step: float = 2.0, 
     span = st.pazy_beam().nodes[-1, 1]
     table = [[f"skin {'on' if s else 'off'}", f"{a:g}", e.kind, f"{e.speed:.2f}", f"{e.frequency_hz:.2f}",
               f"{e.tip_deflection:.4f}", f"{100 * e.tip_deflection / span:.1f}"] for s, a, e in events]
-    _print_table("Pazy deformed-wing flutter events (bending-torsion modes below 60 Hz)",
+    print_table("Pazy deformed-wing flutter events (bending-torsion modes below 60 Hz)",
                  ["skin", "alpha", "event", "speed m/s", "freq Hz", "tip z m", "tip % span"], table)
     print("SHARPy (AePW3), skin on, 5 deg: onset at 43.0 m/s, 33.5 Hz")
     with open(out_dir / "pazy_flutter_events.csv", "w", newline="") as fh:
@@ -287,125 +246,28 @@ def run_pazy(out_dir: Path, progress: bool = True, quick: bool = False) -> None:
         pazy_flutter(out_dir, angles=[1.0, 3.0, 5.0, 7.0], speed_step=4.0, progress=progress)
     else:
         pazy_flutter(out_dir, progress=progress)
-    from .timedomain import pazy_gust
-
     pazy_gust(out_dir, progress=progress)
     print(f"\nplots written to {out_dir.resolve()}  ({time.perf_counter() - t0:.1f} s)")
 
 
-def _wing_from_args(args):
-    from .cases import goland, pazy
-
-    extra = {} if getattr(args, "wake_chords", None) is None else {"wake_length_chords": args.wake_chords}
-    if args.wing == "pazy":
-        return pazy(skin=args.skin == "on", tip_mass=args.tip_mass, n_chord=args.n_chord,
-                    n_span=args.n_span, **extra)
-    return goland(n_chord=args.n_chord, n_span=args.n_span, **extra)
-
-
-def run_static(args) -> None:
-    from .static import static_equilibrium
-
-    wing = _wing_from_args(args)
-    eq = static_equilibrium(wing, velocity=args.velocity, density=args.density, alpha_deg=args.alpha,
-                            gravity=args.gravity, device=args.device)
-    print(f"{wing.name}: {args.velocity:g} m/s, rho {args.density:g} kg/m^3, root pitch {args.alpha:g} deg, "
-          f"gravity {'on' if args.gravity else 'off'}")
-    print(f"  converged in {eq.iterations} coupling iterations "
-          f"(aero {eq.timings['aero']:.2f} s, structure {eq.timings['structure']:.2f} s)")
-    print(f"  tip displacement (m, G): {np.array2string(eq.tip_displacement, precision=5)}")
-    print(f"  lift {eq.lift:.3f} N, aerodynamic force (N, G): {np.array2string(eq.aero_force, precision=4)}")
-    print(f"  root reaction force (N, G): {np.array2string(eq.root_force, precision=4)}, "
-          f"moment (N m, G): {np.array2string(eq.root_moment, precision=4)}")
-    args.out.mkdir(parents=True, exist_ok=True)
-    ax = eq.plot()
-    path = args.out / "static_equilibrium.png"
-    ax.figure.savefig(path, dpi=120)
-    print(f"  plot: {path.resolve()}")
-
-
-def run_flutter(args) -> None:
-    """``aerowarp flutter``: one wing's flutter sweep, a summary, a CSV and the V-g and root-locus
-    plots."""
-    import csv
-
-    from .aeroelastic import flutter_sweep
-    from .flutter import plot_root_locus, plot_vg
-
-    start, stop, step = args.speeds
-    if not (0 < start < stop and step > 0):
-        raise SystemExit(f"--speeds: expected 0 < START < STOP and STEP > 0, got {start} {stop} {step}")
-    speeds = np.arange(start, stop + 0.5 * step, step)
-    wing = _wing_from_args(args)
-    kind = "undeformed (straight)" if args.straight else "deformed"
-    print(f"{wing.name}: flutter sweep {start:g}-{stop:g} m/s in {step:g} m/s steps, rho {args.density:g} "
-          f"kg/m^3, root pitch {args.alpha:g} deg, {kind} wing, {args.n_modes} modes, "
-          f"M={args.n_chord} N={args.n_span}")
-    t0 = time.perf_counter()
-    res = flutter_sweep(wing, speeds, density=args.density, alpha_deg=args.alpha,
-                        deformed=not args.straight, n_modes=args.n_modes, progress=not args.no_progress,
-                        gravity=args.gravity, damping_ratio=args.damping, device=args.device)
-    print(f"  {res.summary()}  ({time.perf_counter() - t0:.1f} s)")
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "flutter_modes.csv"
-    with open(path, "w", newline="") as fh:
-        writer = csv.writer(fh)
-        n = res.damping.shape[1]
-        writer.writerow(["speed_m_s", "tip_deflection_m", *[f"damping_{j}" for j in range(n)],
-                         *[f"frequency_Hz_{j}" for j in range(n)]])
-        for v, tip, g, f in zip(res.velocities, res.tip_deflection, res.damping, res.frequency_hz):
-            writer.writerow([f"{v:g}", f"{tip:.6g}", *[f"{x:.6g}" for x in g], *[f"{x:.6g}" for x in f]])
-    plt = _plt()
-    axes = plot_vg(res, max_frequency_hz=args.max_frequency)
-    axes[0].set_title(f"{wing.name}, {args.alpha:g} deg, {kind}")
-    axes[0].figure.savefig(args.out / "flutter_vg.png", dpi=120)
-    plt.close(axes[0].figure)
-    ax = plot_root_locus(res, max_frequency_hz=args.max_frequency)
-    ax.figure.savefig(args.out / "flutter_root_locus.png", dpi=120)
-    plt.close(ax.figure)
-    print(f"  damping and frequency per mode: {path.resolve()}; plots flutter_vg.png, "
-          "flutter_root_locus.png")
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="aerowarp", description=__doc__)
-    parser.add_argument("-v", "--verbose", action="store_true", help="log solver progress")
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("pazy", help="the Pazy wing analysis on the built-in model")
-    p.add_argument("--out", type=Path, default=Path("aerowarp-out"), help="output folder for plots")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    p.add_argument("--quick", action="store_true",
-                   help="flutter study at 1, 3, 5, 7 deg in 4 m/s steps (minutes instead of tens)")
-    s = sub.add_parser("static", help="static aeroelastic equilibrium of one wing")
-    add_condition_arguments(s, n_chord=16, n_span=60)
-    f = sub.add_parser("flutter", help="flutter sweep of one wing (linearised, Krylov-reduced UVLM)")
-    add_condition_arguments(f, n_chord=16, n_span=30, velocity=False)
-    f.add_argument("--speeds", type=float, nargs=3, default=[20.0, 90.0, 1.0],
-                   metavar=("START", "STOP", "STEP"), help="speed sweep, m/s")
-    f.add_argument("--straight", action="store_true",
-                   help="linearise the undeformed wing once and rescale (no static deformation)")
-    f.add_argument("--wake-chords", type=float, default=10.0, help="wake length, chords")
-    f.add_argument("--n-modes", type=int, default=16, help="structural modes")
-    f.add_argument("--damping", type=float, default=0.0, help="modal structural damping ratio")
-    f.add_argument("--max-frequency", type=float, default=120.0, help="plot modes below this, Hz")
-    f.add_argument("--no-progress", action="store_true", help="no progress bar")
-    from .timedomain import add_gust_arguments, run_gust_cli
-
-    g = sub.add_parser("gust", help="nonlinear gust response of one wing")
-    add_gust_arguments(g)
-    args = parser.parse_args(argv)
-    if args.verbose:
-        logging.basicConfig(level=logging.INFO)
-    if args.command == "pazy":
-        run_pazy(args.out, progress=not args.no_progress, quick=args.quick)
-    elif args.command == "static":
-        run_static(args)
-    elif args.command == "flutter":
-        run_flutter(args)
-    elif args.command == "gust":
-        run_gust_cli(args)
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+def pazy_gust(out_dir, progress: bool = True, n_chord: int = 8, n_span: int = 30,
+              wake_length_chords: float = 5.0, duration: float = 0.25, device: str = "cpu") -> TimeHistory:
+    """The main job's gust case: the Pazy wing (skin on) at 30 m/s, 5 deg, a 1-cos gust 10 chords
+    long of 1 % of the free stream, its front at the leading edge at t = 0; strong coupling,
+    prescribed wake. Prints a table of the peak changes and writes ``pazy_gust_response.png``
+    in ``out_dir``. The lattice defaults (M = 8, N = 30, 5-chord wake) keep it to minutes on a
+    laptop CPU. Returns the TimeHistory."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    speed, alpha, chord = 30.0, 5.0, 0.1
+    wing = pazy(skin=True, n_chord=n_chord, n_span=n_span, wake_length_chords=wake_length_chords)
+    gust = aerowarp.OneMinusCosineGust(length=10 * chord, amplitude=0.01 * speed, x0=-wing.elastic_axis * chord)
+    hist = gust_response(wing, speed, 1.225, alpha, gust, duration, device=device, progress=progress)
+    print_gust_summary(hist, f"Pazy gust response: {speed:g} m/s, {alpha:g} deg, 1-cos {10:g} chords, "
+                         f"{0.01 * speed:g} m/s, M={n_chord} N={n_span}")
+    fig = hist.plot()
+    path = out / "pazy_gust_response.png"
+    fig.savefig(path, dpi=120)
+    pyplot().close(fig)
+    print(f"plot: {path.resolve()}")
+    return hist

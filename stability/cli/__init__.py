@@ -1,0 +1,66 @@
+"""Command line: ``aerowarp pazy`` runs the Pazy wing analysis on the built-in model;
+``aerowarp static`` one static aeroelastic equilibrium; ``aerowarp flutter`` one wing's flutter
+sweep; ``aerowarp gust`` one gust response. The code here only parses arguments, calls the
+library and reports; every computation lives in the library."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from ._args import add_condition_arguments
+from .commands import add_gust_arguments, run_flutter, run_gust_cli, run_static
+from .pazy import run_pazy
+
+__all__ = ["main"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the ``aerowarp`` command line; returns the exit status.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        The arguments (default ``sys.argv[1:]``).
+    """
+    parser = argparse.ArgumentParser(prog="aerowarp", description=__doc__)
+    parser.add_argument("-v", "--verbose", action="store_true", help="log solver progress")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("pazy", help="the Pazy wing analysis on the built-in model")
+    p.add_argument("--out", type=Path, default=Path("aerowarp-out"), help="output folder for plots")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--quick", action="store_true",
+                   help="flutter study at 1, 3, 5, 7 deg in 4 m/s steps (minutes instead of tens)")
+    s = sub.add_parser("static", help="static aeroelastic equilibrium of one wing")
+    add_condition_arguments(s, n_chord=16, n_span=60)
+    f = sub.add_parser("flutter", help="flutter sweep of one wing (linearised, Krylov-reduced UVLM)")
+    add_condition_arguments(f, n_chord=16, n_span=30, velocity=False)
+    f.add_argument("--speeds", type=float, nargs=3, default=[20.0, 90.0, 1.0],
+                   metavar=("START", "STOP", "STEP"), help="speed sweep, m/s")
+    f.add_argument("--straight", action="store_true",
+                   help="linearise the undeformed wing once and rescale (no static deformation)")
+    f.add_argument("--wake-chords", type=float, default=10.0, help="wake length, chords")
+    f.add_argument("--n-modes", type=int, default=16, help="structural modes")
+    f.add_argument("--damping", type=float, default=0.0, help="modal structural damping ratio")
+    f.add_argument("--max-frequency", type=float, default=120.0, help="plot modes below this, Hz")
+    f.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g = sub.add_parser("gust", help="nonlinear gust response of one wing")
+    add_gust_arguments(g)
+    args = parser.parse_args(argv)
+    if args.verbose:
+        logging.basicConfig(level=logging.INFO)
+    if args.command == "pazy":
+        run_pazy(args.out, progress=not args.no_progress, quick=args.quick)
+    elif args.command == "static":
+        run_static(args)
+    elif args.command == "flutter":
+        run_flutter(args)
+    elif args.command == "gust":
+        run_gust_cli(args)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,148 @@
+"""The one-wing commands: ``aerowarp static``, ``aerowarp flutter``, ``aerowarp gust``."""
+
+from __future__ import annotations
+
+import csv
+import time
+
+import numpy as np
+
+import aerowarp
+
+from ..cases import goland, pazy
+from ..flutter import flutter_sweep, plot_root_locus, plot_vg
+from ..static import static_equilibrium
+from ..timedomain import TimeHistory, gust_response
+from ._args import add_condition_arguments
+from ._output import pyplot, print_gust_summary
+
+
+def _wing_from_args(args):
+    extra = {} if getattr(args, "wake_chords", None) is None else {"wake_length_chords": args.wake_chords}
+    if args.wing == "pazy":
+        return pazy(skin=args.skin == "on", tip_mass=args.tip_mass, n_chord=args.n_chord,
+                    n_span=args.n_span, **extra)
+    return goland(n_chord=args.n_chord, n_span=args.n_span, **extra)
+
+
+def run_static(args) -> None:
+    wing = _wing_from_args(args)
+    eq = static_equilibrium(wing, velocity=args.velocity, density=args.density, alpha_deg=args.alpha,
+                            gravity=args.gravity, device=args.device)
+    print(f"{wing.name}: {args.velocity:g} m/s, rho {args.density:g} kg/m^3, root pitch {args.alpha:g} deg, "
+          f"gravity {'on' if args.gravity else 'off'}")
+    print(f"  converged in {eq.iterations} coupling iterations "
+          f"(aero {eq.timings['aero']:.2f} s, structure {eq.timings['structure']:.2f} s)")
+    print(f"  tip displacement (m, G): {np.array2string(eq.tip_displacement, precision=5)}")
+    print(f"  lift {eq.lift:.3f} N, aerodynamic force (N, G): {np.array2string(eq.aero_force, precision=4)}")
+    print(f"  root reaction force (N, G): {np.array2string(eq.root_force, precision=4)}, "
+          f"moment (N m, G): {np.array2string(eq.root_moment, precision=4)}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    ax = eq.plot()
+    path = args.out / "static_equilibrium.png"
+    ax.figure.savefig(path, dpi=120)
+    print(f"  plot: {path.resolve()}")
+
+
+def run_flutter(args) -> None:
+    """``aerowarp flutter``: one wing's flutter sweep, a summary, a CSV and the V-g and root-locus
+    plots."""
+    start, stop, step = args.speeds
+    if not (0 < start < stop and step > 0):
+        raise SystemExit(f"--speeds: expected 0 < START < STOP and STEP > 0, got {start} {stop} {step}")
+    speeds = np.arange(start, stop + 0.5 * step, step)
+    wing = _wing_from_args(args)
+    kind = "undeformed (straight)" if args.straight else "deformed"
+    print(f"{wing.name}: flutter sweep {start:g}-{stop:g} m/s in {step:g} m/s steps, rho {args.density:g} "
+          f"kg/m^3, root pitch {args.alpha:g} deg, {kind} wing, {args.n_modes} modes, "
+          f"M={args.n_chord} N={args.n_span}")
+    t0 = time.perf_counter()
+    res = flutter_sweep(wing, speeds, density=args.density, alpha_deg=args.alpha,
+                        deformed=not args.straight, n_modes=args.n_modes, progress=not args.no_progress,
+                        gravity=args.gravity, damping_ratio=args.damping, device=args.device)
+    print(f"  {res.summary()}  ({time.perf_counter() - t0:.1f} s)")
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "flutter_modes.csv"
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        n = res.damping.shape[1]
+        writer.writerow(["speed_m_s", "tip_deflection_m", *[f"damping_{j}" for j in range(n)],
+                         *[f"frequency_Hz_{j}" for j in range(n)]])
+        for v, tip, g, f in zip(res.velocities, res.tip_deflection, res.damping, res.frequency_hz):
+            writer.writerow([f"{v:g}", f"{tip:.6g}", *[f"{x:.6g}" for x in g], *[f"{x:.6g}" for x in f]])
+    plt = pyplot()
+    axes = plot_vg(res, max_frequency_hz=args.max_frequency)
+    axes[0].set_title(f"{wing.name}, {args.alpha:g} deg, {kind}")
+    axes[0].figure.savefig(args.out / "flutter_vg.png", dpi=120)
+    plt.close(axes[0].figure)
+    ax = plot_root_locus(res, max_frequency_hz=args.max_frequency)
+    ax.figure.savefig(args.out / "flutter_root_locus.png", dpi=120)
+    plt.close(ax.figure)
+    print(f"  damping and frequency per mode: {path.resolve()}; plots flutter_vg.png, "
+          "flutter_root_locus.png")
+
+
+_GUSTS = ("1-cos", "sharp", "harmonic", "turbulence")
+
+
+def add_gust_arguments(parser) -> None:
+    """Arguments of ``aerowarp gust`` on an argparse (sub)parser."""
+    add_condition_arguments(parser, n_chord=8, n_span=30)
+    parser.add_argument("--gust", choices=_GUSTS, default="1-cos", help="gust shape")
+    parser.add_argument("--gust-length", type=float, default=10.0,
+                        help="1-cos length, harmonic wavelength or turbulence length scale, chords")
+    parser.add_argument("--gust-amplitude", type=float, default=0.01,
+                        help="peak (or rms for turbulence) gust speed, fraction of the free stream")
+    parser.add_argument("--seed", type=int, default=0, help="turbulence seed")
+    parser.add_argument("--duration", type=float, required=True, help="simulated time, s")
+    parser.add_argument("--dt", type=float, default=None, help="time step, s (default: a panel per step)")
+    parser.add_argument("--coupling", choices=["strong", "loose"], default="strong")
+    parser.add_argument("--free-wake", action="store_true", help="free wake (wake-on-wake induction)")
+    parser.add_argument("--wake-chords", type=float, default=10.0, help="wake length, chords")
+    parser.add_argument("--far-wake", type=float, default=None, metavar="RATIO",
+                        help="agglomerate the far wake seen by the wing: blocks up to RATIO times "
+                             "their distance from the trailing edge (e.g. 0.25; default exact)")
+    parser.add_argument("--rho-inf", type=float, default=0.9, help="generalised-alpha spectral radius")
+    parser.add_argument("--gif", action="store_true", help="also write frames and a GIF of the shapes")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _gust_from_args(args, chord: float, elastic_axis: float, duration: float, dt: float):
+    speed = args.velocity
+    amp = args.gust_amplitude * speed
+    length = args.gust_length * chord
+    x0 = -elastic_axis * chord
+    if args.gust == "1-cos":
+        return aerowarp.OneMinusCosineGust(length=length, amplitude=amp, x0=x0)
+    if args.gust == "sharp":
+        return aerowarp.SharpEdgedGust(amplitude=amp, x0=x0)
+    if args.gust == "harmonic":
+        return aerowarp.HarmonicGust(amplitude=amp, wavelength=length, x0=x0)
+    return aerowarp.von_karman_turbulence(sigma=amp, length_scale=length, speed=speed,
+                                          duration=duration + 4 * chord / speed, dt=dt, seed=args.seed, x0=x0)
+
+
+def run_gust_cli(args) -> TimeHistory:
+    """``aerowarp gust``: one wing and gust from the parsed arguments of :func:`add_gust_arguments`;
+    prints the table, writes ``gust_response.png`` (and frames / a GIF with ``--gif``)."""
+    plt = pyplot()
+    wing = _wing_from_args(args)
+    chord = float(np.mean(wing.chord))
+    dt = args.dt or chord / (wing.n_chord * args.velocity)
+    gust = _gust_from_args(args, chord, wing.elastic_axis, args.duration, dt)
+    hist = gust_response(wing, args.velocity, args.density, args.alpha, gust, args.duration, dt=args.dt,
+                         device=args.device, coupling=args.coupling, free_wake=args.free_wake,
+                         rho_inf=args.rho_inf, gravity=args.gravity, progress=not args.no_progress,
+                         far_wake=args.far_wake)
+    print_gust_summary(hist, f"{wing.name}: {args.velocity:g} m/s, {args.alpha:g} deg, {args.gust} gust")
+    args.out.mkdir(parents=True, exist_ok=True)
+    fig = hist.plot()
+    path = args.out / "gust_response.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    print(f"plot: {path.resolve()}")
+    if args.gif:
+        every = max(1, hist.time.size // 60)
+        hist.frames(args.out / "gust_frames", scale=10.0, gif="gust.gif", every=every)
+        print(f"frames and GIF: {(args.out / 'gust_frames').resolve()}")
+    return hist

@@ -1,0 +1,265 @@
+"""The coupled model and the flight condition: what is fixed for a wing, and what a user varies.
+
+As Warp's ``Model`` and ``State``: an :class:`AeroelasticModel` is built once from a
+:class:`~stability.WingModel`, a root angle and a device, and holds what does not change from one
+flight condition to the next (the pitched beam, its assembler, the strip maps between the beam
+and the lattice at the wing's resolution and at half of it); a :class:`FlightCondition` holds
+the speed, density, angle and gravity. Results carry both, and a function handed an equilibrium
+or a checkpoint of another model or condition refuses it. Nothing is cached at module level: two
+models of the same wing share no state.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+import aerowarp
+import structures as st
+
+from .mapping import StripMap
+from .wing import WingModel
+
+__all__ = ["AeroelasticModel", "FlightCondition", "GRAVITY", "MAX_INCIDENCE_DEG", "STALL_WARNING",
+           "ModelMismatchError"]
+
+#: Gravity's acceleration (m/s^2, G frame) when a condition has ``gravity=True``.
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+#: Largest section incidence (deg) the attached-flow vortex lattice is taken to be valid for.
+MAX_INCIDENCE_DEG = 15.0
+STALL_WARNING = "potential flow with an attached, flat wake is not valid for such angles (stall)"
+
+
+class ModelMismatchError(ValueError):
+    """An equilibrium, state or checkpoint handed to a function belongs to another model
+    (another wing, root angle or lattice) or another flight condition."""
+
+
+def _scalar(name: str, value, unit: str) -> float:
+    if isinstance(value, (bool, np.bool_)) or np.ndim(value) != 0:
+        raise TypeError(f"{name} must be a real number ({unit}), got {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a real number ({unit}), got {value!r}") from None
+    if not np.isfinite(out):
+        raise ValueError(f"{name} must be finite ({unit}), got {value!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class FlightCondition:
+    """A flight (or tunnel) condition: a uniform stream along +x over the wing.
+
+    Parameters
+    ----------
+    velocity : float
+        Free-stream speed, m/s (positive).
+    density : float
+        Air density, kg/m^3 (positive).
+    alpha_deg : float
+        Root pitch, deg, nose up (the free stream stays along +x); beyond
+        ``MAX_INCIDENCE_DEG`` (15 deg) a warning says the attached-flow model does not hold.
+    gravity : bool
+        Whether gravity (-z, 9.81 m/s^2) acts on the beam's masses.
+    """
+
+    velocity: float
+    density: float = 1.225
+    alpha_deg: float = 0.0
+    gravity: bool = False
+
+    def __post_init__(self):
+        velocity = _scalar("velocity", self.velocity, "m/s")
+        density = _scalar("density", self.density, "kg/m^3")
+        alpha = _scalar("alpha_deg", self.alpha_deg, "deg")
+        if velocity <= 0:
+            raise ValueError(f"velocity must be positive (m/s), got {self.velocity!r}")
+        if density <= 0:
+            raise ValueError(f"density must be positive (kg/m^3), got {self.density!r}")
+        if not isinstance(self.gravity, (bool, np.bool_)):
+            raise TypeError(f"gravity must be True or False, got {self.gravity!r}")
+        object.__setattr__(self, "velocity", velocity)
+        object.__setattr__(self, "density", density)
+        object.__setattr__(self, "alpha_deg", alpha)
+        object.__setattr__(self, "gravity", bool(self.gravity))
+        if abs(alpha) > MAX_INCIDENCE_DEG:
+            warnings.warn(f"alpha_deg = {alpha:g}: {STALL_WARNING}", stacklevel=3)
+
+    @property
+    def dynamic_pressure(self) -> float:
+        """0.5 rho V^2, Pa."""
+        return 0.5 * self.density * self.velocity ** 2
+
+    def replace(self, **changes) -> "FlightCondition":
+        """A copy with fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+
+def _digest(obj, h) -> None:
+    """Feed the content of ``obj`` (dataclasses, arrays, sequences, scalars) to the hash ``h``."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        h.update(type(obj).__qualname__.encode())
+        for f in dataclasses.fields(obj):
+            h.update(f.name.encode())
+            _digest(getattr(obj, f.name), h)
+    elif isinstance(obj, np.ndarray):
+        h.update(str(obj.dtype).encode() + str(obj.shape).encode())
+        h.update(np.ascontiguousarray(obj).tobytes())
+    elif isinstance(obj, (tuple, list)):
+        h.update(f"[{len(obj)}".encode())
+        for item in obj:
+            _digest(item, h)
+    else:
+        h.update(repr(obj).encode())
+
+
+def fingerprint(obj) -> str:
+    """A short hash of the content of a wing, beam or other dataclass (equal content, equal
+    fingerprint)."""
+    h = hashlib.sha1()
+    _digest(obj, h)
+    return h.hexdigest()[:16]
+
+
+def _coarse_wing(wing: WingModel) -> WingModel | None:
+    """The wing with half the panels each way (no fewer spanwise panels than beam elements), or
+    None where that is not at least twice as coarse."""
+    n_chord = max(1, wing.n_chord // 2)
+    n_span = max(wing.beam.n_elements, wing.n_span // 2)
+    if 2 * n_chord * n_span > wing.n_chord * wing.n_span:
+        return None
+    return wing.replace(n_chord=n_chord, n_span=n_span)
+
+
+def strip_map(wing: WingModel, beam: st.Beam) -> StripMap:
+    """The rigid-strip map of ``wing``'s lattice on ``beam`` (the wing's beam, pitched or not)."""
+    return StripMap.build(beam, wing.span_fractions(), wing.chord, wing.elastic_axis,
+                          wing.chord_fractions(), np.radians(wing.twist_deg))
+
+
+class AeroelasticModel:
+    """A wing at a root angle on a device: what the coupled solves share across conditions.
+
+    Parameters
+    ----------
+    wing : WingModel
+        The wing (beam, planform, lattice specification).
+    alpha_deg : float
+        Root pitch, deg, nose up: the beam is pitched about +y at the root, as a tunnel model.
+    device : str
+        Warp device of the aerodynamics ("cpu", "cuda:0").
+
+    Attributes
+    ----------
+    wing, alpha_deg, device : as given.
+    beam : structures.Beam, the pitched beam.
+    assembler : structures.Assembler of the pitched beam (its CasADi functions built once).
+    strips : StripMap of the wing's lattice on the pitched beam.
+    coarse_strips : StripMap of a lattice with half the panels each way (the static solve's
+        first iteration from rest), or None where the lattice is too coarse for one.
+    key : a hash of the wing's content and the angle: two models with the same key describe
+        the same physical model (a result of one is accepted by the other).
+
+    The attributes cannot be reassigned; the model holds no state of a solve.
+    """
+
+    __slots__ = ("wing", "alpha_deg", "device", "beam", "assembler", "strips", "coarse_strips", "key")
+
+    def __init__(self, wing: WingModel, alpha_deg: float = 0.0, device: str = "cpu"):
+        if not isinstance(wing, WingModel):
+            raise TypeError(f"wing must be a stability.WingModel, got {type(wing).__name__}")
+        alpha = _scalar("alpha_deg", alpha_deg, "deg")
+        if not isinstance(device, str):
+            raise TypeError(f"device must be a Warp device name such as 'cpu' or 'cuda:0', got {device!r}")
+        beam = wing.pitched_beam(alpha)
+        coarse = _coarse_wing(wing)
+        values = dict(wing=wing, alpha_deg=alpha, device=device, beam=beam,
+                      assembler=st.assembler(beam), strips=strip_map(wing, beam),
+                      coarse_strips=None if coarse is None else strip_map(coarse, beam),
+                      key=f"{fingerprint(wing)}@{alpha!r}")
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"AeroelasticModel is immutable: build a new one for another {name}")
+
+    def __delattr__(self, name):
+        raise AttributeError("AeroelasticModel is immutable")
+
+    def __repr__(self) -> str:
+        return (f"AeroelasticModel({self.wing.name!r}, alpha_deg={self.alpha_deg:g}, "
+                f"device={self.device!r}, M={self.wing.n_chord}, N={self.wing.n_span})")
+
+    # ------------------------------------------------------------------ conditions
+    def condition(self, velocity: float, density: float = 1.225, gravity: bool = False) -> FlightCondition:
+        """A FlightCondition at this model's root angle."""
+        return FlightCondition(velocity, density, self.alpha_deg, gravity)
+
+    def check_condition(self, condition: FlightCondition) -> FlightCondition:
+        """``condition`` if it is one at this model's angle; else a clear error."""
+        if not isinstance(condition, FlightCondition):
+            raise TypeError(f"condition must be a stability.FlightCondition, got {type(condition).__name__}")
+        if condition.alpha_deg != self.alpha_deg:
+            raise ModelMismatchError(f"the condition's alpha_deg ({condition.alpha_deg:g}) is not the "
+                                     f"model's root angle ({self.alpha_deg:g}): build the model at it")
+        return condition
+
+    def check_result(self, result, name: str, condition: FlightCondition | None = None) -> None:
+        """Refuse ``result`` (anything with ``model`` and ``condition``) of another model, or, when
+        ``condition`` is given, of another condition; ``name`` is the argument's name."""
+        other = getattr(result, "model", None)
+        if not isinstance(other, AeroelasticModel):
+            raise TypeError(f"{name} must be a result of a stability solve, got {type(result).__name__}")
+        if other.key != self.key:
+            raise ModelMismatchError(
+                f"{name} belongs to another model ({other.wing.name!r} at {other.alpha_deg:g} deg, "
+                f"M={other.wing.n_chord} N={other.wing.n_span}) than this one ({self.wing.name!r} at "
+                f"{self.alpha_deg:g} deg, M={self.wing.n_chord} N={self.wing.n_span})")
+        if condition is not None and result.condition != condition:
+            raise ModelMismatchError(f"{name} is at {result.condition}, this run at {condition}")
+
+    # ------------------------------------------------------------------ geometry and loads
+    def lattice(self, state: st.BeamState | None, coarse: bool = False) -> aerowarp.Lattice:
+        """The vortex lattice on the shape of ``state`` (undeformed pitched wing if None)."""
+        strips = self.coarse_strips if coarse else self.strips
+        return aerowarp.Lattice.from_grid(strips.vertices(state), symmetry=self.wing.symmetry)
+
+    def aero_loads(self, state: st.BeamState | None, condition: FlightCondition,
+                   cache: aerowarp.SteadyCache | None = None, coarse: bool = False):
+        """Steady UVLM (horseshoe wake) on the shape of ``state``: (lattice, solution, beam Loads)."""
+        strips = self.coarse_strips if coarse else self.strips
+        lattice = aerowarp.Lattice.from_grid(strips.vertices(state), symmetry=self.wing.symmetry)
+        sol = aerowarp.solve_steady(lattice, velocity=condition.velocity, alpha_deg=0.0,
+                                    density=condition.density, device=self.device, cache=cache)
+        return lattice, sol, strips.nodal_loads(state, sol.vertex_forces[0])
+
+    def extra_loads(self, condition: FlightCondition) -> st.Loads:
+        """The loads other than the aerodynamic ones: gravity where the condition has it."""
+        return st.Loads(gravity=GRAVITY) if condition.gravity else st.Loads()
+
+    def undeformed(self, condition: FlightCondition | None = None) -> st.BeamState:
+        """The pitched beam at rest (with the condition's gravity loads, if any)."""
+        loads = self.extra_loads(condition) if condition is not None and condition.gravity else None
+        return st.BeamState.undeformed(self.beam, loads)
+
+
+def as_model(wing, alpha_deg, device, caller: str) -> AeroelasticModel:
+    """The model a public wrapper works on: ``wing`` itself if it is an AeroelasticModel (its
+    angle and device must match any given), else one built from the WingModel."""
+    if isinstance(wing, AeroelasticModel):
+        if alpha_deg is not None and float(alpha_deg) != wing.alpha_deg:
+            raise ModelMismatchError(f"{caller}: alpha_deg = {alpha_deg:g} but the model is built at "
+                                     f"{wing.alpha_deg:g} deg")
+        if device is not None and device != wing.device:
+            raise ModelMismatchError(f"{caller}: device {device!r} but the model is on {wing.device!r}")
+        return wing
+    if not isinstance(wing, WingModel):
+        raise TypeError(f"{caller}: wing must be a stability.WingModel or AeroelasticModel, "
+                        f"got {type(wing).__name__}")
+    return AeroelasticModel(wing, 0.0 if alpha_deg is None else alpha_deg, device or "cpu")
