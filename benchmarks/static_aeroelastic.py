@@ -5,7 +5,9 @@ AePW3 lattice, 16 x 30 per side), and the 10-70 m/s sweep at N = 60 started from
 speed: wall time, coupling iterations, time per iteration in the aerodynamics and the structure.
 Medians (and the best) of repeated runs after a warm-up (Warp compiles its kernels and CasADi
 its element functions on first use): this machine's speed drifts within minutes, and the best
-shows its quiet minutes. The CPU kernels run on ``aerowarp._device.cpu_threads()`` threads.
+shows its quiet minutes. ``static_equilibrium(wing, ...)`` builds the wing's AeroelasticModel at
+every call; the rows "model built once" time the solve alone, as a script that reuses a model
+(or a sweep) sees it. The CPU kernels run on ``aerowarp.cpu_threads()`` threads.
 Run: ``python benchmarks/static_aeroelastic.py``.
 """
 
@@ -17,15 +19,21 @@ import statistics
 import time
 
 import stability
-from stability.cli import STATIC_SPEEDS, static_sweep
+from stability.cli.pazy import STATIC_SPEEDS
 
 
-def one_solution(wing, repeat: int, device: str, label: str) -> None:
+def one_solution(wing, repeat: int, device: str, label: str, model_once: bool = False) -> None:
+    """``static_equilibrium(wing, ...)`` (its model built at every call), or with
+    ``model_once`` the solve on an AeroelasticModel built before the clock starts."""
     stability.static_equilibrium(wing, velocity=50.0, alpha_deg=5.0, device=device)  # warm-up
+    model = stability.AeroelasticModel(wing, 5.0, device)
     runs = []
     for _ in range(repeat):
         t = time.perf_counter()
-        eq = stability.static_equilibrium(wing, velocity=50.0, alpha_deg=5.0, device=device)
+        if model_once:
+            eq = stability.solve_equilibrium(model, model.condition(50.0))
+        else:
+            eq = stability.static_equilibrium(wing, velocity=50.0, alpha_deg=5.0, device=device)
         runs.append((time.perf_counter() - t, eq))
     wall = statistics.median(r[0] for r in runs)
     best = min(r[0] for r in runs)
@@ -36,7 +44,7 @@ def one_solution(wing, repeat: int, device: str, label: str) -> None:
 
 
 def main(repeat: int = 5, device: str = "cpu") -> None:
-    from aerowarp._device import cpu_threads
+    from aerowarp import cpu_threads
 
     print(f"static aeroelastic benchmark: {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}, device {device}, "
@@ -45,9 +53,11 @@ def main(repeat: int = 5, device: str = "cpu") -> None:
           f"{'struct ms/it':>12} {'tip z m':>8}")
     wing = stability.cases.pazy(skin=True)
     one_solution(wing, repeat, device, "50 m/s, 5 deg, 16x60")
+    one_solution(wing, repeat, device, "16x60, model built once", model_once=True)
     one_solution(wing.replace(n_span=30), repeat, device, "50 m/s, 5 deg, 16x30")
+    one_solution(wing.replace(n_span=30), repeat, device, "16x30, model built once", model_once=True)
     t = time.perf_counter()
-    eqs = static_sweep(wing, STATIC_SPEEDS, 5.0, progress=False)
+    eqs = stability.static_sweep(wing, STATIC_SPEEDS, 5.0, device=device)
     sweep = time.perf_counter() - t
     its = sum(e.iterations for e in eqs)
     aero = sum(e.timings["aero"] for e in eqs)

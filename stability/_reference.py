@@ -1,4 +1,5 @@
-"""Published reference results shipped with the package (copies of shared/data/reference), for display."""
+"""Published reference results shipped with the package (``stability/data/reference``, each file's
+sources in its README), for display and for the tests."""
 
 from __future__ import annotations
 

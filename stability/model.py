@@ -169,7 +169,7 @@ class AeroelasticModel:
     The attributes cannot be reassigned; the model holds no state of a solve.
     """
 
-    __slots__ = ("wing", "alpha_deg", "device", "beam", "assembler", "strips", "coarse_strips", "key")
+    __slots__ = ("wing", "alpha_deg", "device", "beam", "assembler", "strips", "coarse_strips", "_key")
 
     def __init__(self, wing: WingModel, alpha_deg: float = 0.0, device: str = "cpu"):
         if not isinstance(wing, WingModel):
@@ -181,10 +181,16 @@ class AeroelasticModel:
         coarse = _coarse_wing(wing)
         values = dict(wing=wing, alpha_deg=alpha, device=device, beam=beam,
                       assembler=st.assembler(beam), strips=strip_map(wing, beam),
-                      coarse_strips=None if coarse is None else strip_map(coarse, beam),
-                      key=f"{fingerprint(wing)}@{alpha!r}")
+                      coarse_strips=None if coarse is None else strip_map(coarse, beam), _key=None)
         for name, value in values.items():
             object.__setattr__(self, name, value)
+
+    @property
+    def key(self) -> str:
+        """A hash of the wing's content and the angle (computed on first use)."""
+        if self._key is None:
+            object.__setattr__(self, "_key", f"{fingerprint(self.wing)}@{self.alpha_deg!r}")
+        return self._key
 
     def __setattr__(self, name, value):
         raise AttributeError(f"AeroelasticModel is immutable: build a new one for another {name}")
@@ -198,11 +204,34 @@ class AeroelasticModel:
 
     # ------------------------------------------------------------------ conditions
     def condition(self, velocity: float, density: float = 1.225, gravity: bool = False) -> FlightCondition:
-        """A FlightCondition at this model's root angle."""
+        """A FlightCondition at this model's root angle.
+
+        Parameters
+        ----------
+        velocity : float
+            Free-stream speed, m/s (positive), along +x of G.
+        density : float
+            Air density, kg/m^3 (positive).
+        gravity : bool
+            Whether gravity (-z of G, 9.81 m/s^2) acts on the beam's masses.
+        """
         return FlightCondition(velocity, density, self.alpha_deg, gravity)
 
     def check_condition(self, condition: FlightCondition) -> FlightCondition:
-        """``condition`` if it is one at this model's angle; else a clear error."""
+        """``condition`` if it is one at this model's angle; else a clear error.
+
+        Parameters
+        ----------
+        condition : FlightCondition
+            The condition to check: its ``alpha_deg`` must be the model's root angle.
+
+        Raises
+        ------
+        TypeError
+            If ``condition`` is not a FlightCondition.
+        ModelMismatchError
+            If it is at another angle.
+        """
         if not isinstance(condition, FlightCondition):
             raise TypeError(f"condition must be a stability.FlightCondition, got {type(condition).__name__}")
         if condition.alpha_deg != self.alpha_deg:
@@ -212,7 +241,25 @@ class AeroelasticModel:
 
     def check_result(self, result, name: str, condition: FlightCondition | None = None) -> None:
         """Refuse ``result`` (anything with ``model`` and ``condition``) of another model, or, when
-        ``condition`` is given, of another condition; ``name`` is the argument's name."""
+        ``condition`` is given, of another condition.
+
+        Parameters
+        ----------
+        result : object
+            A result of a stability solve (anything with ``model`` and ``condition``
+            attributes, such as a StaticEquilibrium).
+        name : str
+            The argument's name, for the error messages.
+        condition : FlightCondition or None
+            The condition the result must be at (None: not checked).
+
+        Raises
+        ------
+        TypeError
+            If ``result`` has no AeroelasticModel as its ``model``.
+        ModelMismatchError
+            If it belongs to another model (another key), or to another condition.
+        """
         other = getattr(result, "model", None)
         if not isinstance(other, AeroelasticModel):
             raise TypeError(f"{name} must be a result of a stability solve, got {type(result).__name__}")
@@ -226,13 +273,36 @@ class AeroelasticModel:
 
     # ------------------------------------------------------------------ geometry and loads
     def lattice(self, state: st.BeamState | None, coarse: bool = False) -> aerowarp.Lattice:
-        """The vortex lattice on the shape of ``state`` (undeformed pitched wing if None)."""
+        """The vortex lattice on the shape of ``state`` (undeformed pitched wing if None).
+
+        Parameters
+        ----------
+        state : structures.BeamState or None
+            A configuration of the model's (pitched) beam; None: undeformed.
+        coarse : bool
+            The lattice with half the panels each way (``coarse_strips``, which must not be
+            None) instead of the wing's.
+        """
         strips = self.coarse_strips if coarse else self.strips
         return aerowarp.Lattice.from_grid(strips.vertices(state), symmetry=self.wing.symmetry)
 
     def aero_loads(self, state: st.BeamState | None, condition: FlightCondition,
                    cache: aerowarp.SteadyCache | None = None, coarse: bool = False):
-        """Steady UVLM (horseshoe wake) on the shape of ``state``: (lattice, solution, beam Loads)."""
+        """Steady UVLM (horseshoe wake) on the shape of ``state``: (lattice, solution, beam Loads).
+
+        Parameters
+        ----------
+        state : structures.BeamState or None
+            A configuration of the model's (pitched) beam; None: undeformed.
+        condition : FlightCondition
+            Its speed (m/s) and density (kg/m^3); the stream is along +x of G, the root angle
+            being in the pitched geometry.
+        cache : aerowarp.SteadyCache or None
+            LU factors of the previous solve to reuse (None: factor anew).
+        coarse : bool
+            On the lattice with half the panels each way (``coarse_strips``, which must not be
+            None) instead of the wing's.
+        """
         strips = self.coarse_strips if coarse else self.strips
         lattice = aerowarp.Lattice.from_grid(strips.vertices(state), symmetry=self.wing.symmetry)
         sol = aerowarp.solve_steady(lattice, velocity=condition.velocity, alpha_deg=0.0,
@@ -240,11 +310,24 @@ class AeroelasticModel:
         return lattice, sol, strips.nodal_loads(state, sol.vertex_forces[0])
 
     def extra_loads(self, condition: FlightCondition) -> st.Loads:
-        """The loads other than the aerodynamic ones: gravity where the condition has it."""
+        """The loads other than the aerodynamic ones: gravity where the condition has it.
+
+        Parameters
+        ----------
+        condition : FlightCondition
+            With ``gravity``: gravity's acceleration ``GRAVITY`` (m/s^2, G frame) on the beam's
+            masses; without: no loads.
+        """
         return st.Loads(gravity=GRAVITY) if condition.gravity else st.Loads()
 
     def undeformed(self, condition: FlightCondition | None = None) -> st.BeamState:
-        """The pitched beam at rest (with the condition's gravity loads, if any)."""
+        """The pitched beam at rest (with the condition's gravity loads, if any).
+
+        Parameters
+        ----------
+        condition : FlightCondition or None
+            With ``gravity``, the state carries the gravity loads; without, or None: no loads.
+        """
         loads = self.extra_loads(condition) if condition is not None and condition.gravity else None
         return st.BeamState.undeformed(self.beam, loads)
 

@@ -317,26 +317,22 @@ class Beam:
         k = self.element_nodes
         n_gk, n_gm = k - 1, k
         out = {"n_gk": n_gk, "n_gm": n_gm}
+        conn = self.elements                                   # (n_elements, k)
+        c0 = self.frames[conn[:, 0]]                           # (n_elements, 3, 3)
+        # reference rotations: the element's node frames relative to its node 0, as CRVs
+        rel = matrix_to_crv(np.einsum("eji,enjk->enik", c0, self.frames[conn]))
+        x = self.nodes[conn]                                   # (n_elements, k, 3)
         for tag, ng in (("k", n_gk), ("m", n_gm)):
             xi, w = np.polynomial.legendre.leggauss(ng)
             n, dn = shape_functions(k, xi)
-            N = np.zeros((self.n_elements, ng, k))
-            dNds = np.zeros((self.n_elements, ng, k))
-            wds = np.zeros((self.n_elements, ng))
-            x0p = np.zeros((self.n_elements, ng, 3))
-            r0 = np.zeros((self.n_elements, ng, 3, 3))
-            for e, conn in enumerate(self.elements):
-                x = self.nodes[conn]
-                dxdxi = dn @ x
-                jac = np.linalg.norm(dxdxi, axis=1)
-                N[e] = n
-                dNds[e] = dn / jac[:, None]
-                wds[e] = w * jac
-                x0p[e] = dxdxi / jac[:, None]
-                # reference rotation at the Gauss points: interpolate relative CRVs from node 0
-                c0 = self.frames[conn[0]]
-                rel = matrix_to_crv(np.einsum("ji,njk->nik", c0, self.frames[conn]))
-                r0[e] = c0 @ crv_to_matrix(n @ rel)
+            dxdxi = dn @ x                                     # (n_elements, ng, 3)
+            jac = np.linalg.norm(dxdxi, axis=2)
+            N = np.broadcast_to(n, (self.n_elements, ng, k)).copy()
+            dNds = dn[None] / jac[..., None]
+            wds = w * jac
+            x0p = dxdxi / jac[..., None]
+            # reference rotation at the Gauss points: the relative CRVs interpolated from node 0
+            r0 = c0[:, None] @ crv_to_matrix(n @ rel)
             out[tag] = {"N": N, "dNds": dNds, "wds": wds, "x0p": x0p, "R0": r0}
         return out
 

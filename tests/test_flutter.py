@@ -5,6 +5,7 @@ import pytest
 
 import aerowarp
 import stability
+from stability import _reference
 import structures as st
 from aerowarp.linear import LinearUVLM
 from stability.aeroelastic import linear_model, rescaled
@@ -20,9 +21,11 @@ def test_pazy_straight_wing_flutter():
     wing = stability.cases.pazy(skin=True, n_span=30, wake_length_chords=10.0)
     res = stability.flutter_sweep(wing, np.arange(55.0, 76.0, 2.5), density=1.225, alpha_deg=0.0,
                                   deformed=False, n_modes=16)
-    # SHARPy, AePW3 straight wing: 65.0 m/s, 36.2 Hz (../shared/data/reference/pazy_flutter_straight.csv)
-    assert res.flutter_speed == pytest.approx(65.0, rel=0.02)
-    assert res.flutter_frequency_hz == pytest.approx(36.2, rel=0.03)
+    # SHARPy, AePW3 straight wing: 65.0 m/s, 36.2 Hz (stability/data/reference/pazy_flutter_straight.csv)
+    sharpy = next(r for r in _reference.table("pazy_flutter_straight")
+                  if r["source"] == "SHARPy" and r["skin"] == "on" and r["te_mass"] == "no")
+    assert res.flutter_speed == pytest.approx(float(sharpy["flutter_speed_m_s"]), rel=0.02)
+    assert res.flutter_frequency_hz == pytest.approx(float(sharpy["flutter_frequency_Hz"]), rel=0.03)
     assert [e.kind for e in res.onsets] == ["onset"]  # nothing spurious in the range
 
 

@@ -6,16 +6,14 @@ import pytest
 import aerowarp
 import stability
 import structures as st
+from stability import _reference
 
 SPEEDS = [10.0, 20.0, 30.0, 40.0, 50.0, 55.0, 60.0]
-# ../shared/data/reference/pazy_static_aeroelastic_5deg.csv: tip vertical displacement (m),
-# 5 deg root pitch, rho 1.225, no gravity (SHARPy: M = 16 chordwise panels, horseshoe wake)
-REFERENCE = {
-    ("SHARPy", True): [0.0052, 0.0214, 0.0503, 0.0942, 0.1530, 0.1865, 0.2212],
-    ("UM/NAST", True): [0.0052, 0.0214, 0.0500, 0.0931, 0.1509, 0.1841, 0.2188],
-    ("SHARPy", False): [0.0058, 0.0241, 0.0572, 0.1073, 0.1735, 0.2102, 0.2472],
-    ("UM/NAST", False): [0.0058, 0.0241, 0.0569, 0.1064, 0.1723, 0.2094, 0.2472],
-}
+# the shipped reference table (stability/data/reference/pazy_static_aeroelastic_5deg.csv): tip
+# vertical displacement (m), 5 deg root pitch, rho 1.225, no gravity (SHARPy: M = 16 chordwise
+# panels, horseshoe wake)
+REFERENCE = {(row["source"], row["skin"] == "on"): [float(row[f"w_tip_m_at_{v:g}ms"]) for v in SPEEDS]
+             for row in _reference.table("pazy_static_aeroelastic_5deg") if row["source"] in ("SHARPy", "UM/NAST")}
 
 
 @pytest.fixture(scope="module", params=[True, False], ids=["skin_on", "skin_off"])
