@@ -42,17 +42,30 @@ class LinearModel:
 
     Attributes
     ----------
-    system : the coupled AeroelasticSystem.
-    structure : ModalStructure.
-    rom : the reduced aero model (stability.reduction.ReducedSystem).
-    equilibrium : the StaticEquilibrium (None for ``deformed=False``).
-    velocity : m/s.
-    tip_deflection : m, G z of the equilibrium's tip (0 for ``deformed=False``).
-    timings : seconds per stage ("equilibrium", "structure", "uvlm", "reduction" (Krylov),
+    system : AeroelasticSystem
+        The coupled system.
+    structure : ModalStructure
+        The modal structural model.
+    rom : stability.reduction.ReducedSystem
+        The reduced aerodynamic model.
+    equilibrium : StaticEquilibrium or None
+        The equilibrium linearised about (None for ``deformed=False``).
+    velocity : float
+        Free-stream speed, m/s.
+    tip_deflection : float
+        z (G) displacement of the equilibrium's tip, m (0 for ``deformed=False``).
+    timings : dict
+        Seconds per stage ("equilibrium", "structure", "uvlm", "reduction" (Krylov),
         "balancing", "coupling").
-    gust_reference : (3,) m, G, the point whose gust velocity is the input ``gust_w`` (None
-        for a uniform gust input).
-    model : the AeroelasticModel. condition : the FlightCondition. settings : LinearSettings.
+    gust_reference : (3,) ndarray or None
+        The point whose gust velocity is the input ``gust_w``, m, G frame (None for a uniform
+        gust input).
+    model : AeroelasticModel or None
+        The model it was built from.
+    condition : FlightCondition or None
+        The flight condition it was built at.
+    settings : LinearSettings or None
+        The settings it was built with.
     """
 
     system: AeroelasticSystem

@@ -18,8 +18,20 @@ def pazy(skin: bool = True, tip_mass: bool = False, n_chord: int = 16, n_span: i
     chord. Lattice defaults: 16 chordwise panels (the AePW3 setting) and 60 spanwise, uniform
     (the tip deflection converges at first order in the spanwise panel size: at 50 m/s and
     5 deg it changes by 1.1 % from 30 to 60 panels and by 0.6 % from 60 to 120).
-    ``kwargs`` go to ``structures.pazy_beam`` (refinement, element_nodes) when they name its
-    arguments, else to the WingModel.
+
+    Parameters
+    ----------
+    skin : bool
+        The skin-on (True) or skin-off (False) stiffness and inertia distributions.
+    tip_mass : bool
+        Add the 10 g trailing-edge tip mass (a point mass).
+    n_chord, n_span : int
+        Chordwise and spanwise panels of the lattice.
+    wake_length_chords : float
+        Length of the shed wake in chords (unsteady and linear analyses).
+    **kwargs
+        To ``structures.pazy_beam`` when they name its arguments (``refinement``,
+        ``element_nodes``, ``shear_stiffness``), else to the WingModel (``name``, ...).
     """
     beam_keys = {"refinement", "element_nodes", "shear_stiffness"}
     beam = st.pazy_beam(skin=skin, tip_mass=tip_mass, **{k: kwargs.pop(k) for k in list(kwargs) if k in beam_keys})
@@ -33,7 +45,18 @@ def goland(n_elements: int = 16, n_chord: int = 16, n_span: int = 32, **kwargs) 
     """The Goland wing (Goland 1945): 6.096 m semi-span, 1.8288 m chord, elastic axis 33 %,
     centre of gravity 43 %, 35.71 kg/m, 8.64 kg m about the elastic axis, EI 9.77e6 N m^2,
     GJ 0.987e6 N m^2 (edgewise stiffness 9.77e8 N m^2, effectively rigid in plane).
-    Symmetry plane at the root (one half of a symmetric wing)."""
+    Symmetry plane at the root (one half of a symmetric wing).
+
+    Parameters
+    ----------
+    n_elements : int
+        Beam elements (three-node unless ``element_nodes`` says otherwise).
+    n_chord, n_span : int
+        Chordwise and spanwise panels of the lattice.
+    **kwargs
+        Further arguments of :meth:`WingModel.uniform` (``EA``, ``GA``, ``element_nodes``)
+        and WingModel fields (``twist_deg``, spacing, ``wake_length_chords``, ``name``, ...).
+    """
     return WingModel.uniform(semi_span=6.096, chord=1.8288, elastic_axis=0.33, cg=0.43,
                              mass_per_length=35.71, torsional_inertia=8.64, EI_flap=9.77e6,
                              GJ=0.987e6, EI_edge=9.77e8, n_elements=n_elements, n_chord=n_chord,

@@ -29,8 +29,23 @@ class StructuralModeError(RuntimeError):
 
 @dataclass(frozen=True)
 class FlutterEvent:
-    """A zero crossing of a mode's damping. speed m/s, frequency_hz, tip_deflection m (G z, NaN if
-    unknown), kind "onset" (becomes unstable) or "restabilisation", mode index."""
+    """A zero crossing of a mode's damping, its values interpolated linearly between the two
+    speeds of the sweep around it.
+
+    Attributes
+    ----------
+    speed : float
+        Free-stream speed of the crossing, m/s.
+    frequency_hz : float
+        The mode's frequency at the crossing, Hz.
+    tip_deflection : float
+        z (G) displacement of the reference equilibrium's tip at the crossing, m (NaN if
+        unknown).
+    kind : str
+        "onset" (the mode becomes unstable) or "restabilisation".
+    mode : int
+        Index of the tracked mode (a column of ``FlutterResult.damping``).
+    """
 
     speed: float
     frequency_hz: float

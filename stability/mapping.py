@@ -41,9 +41,21 @@ def _rot_e1(twist: np.ndarray) -> np.ndarray:
 class StripMap:
     """Rigid-strip map between a beam and a lattice of ``(n_chord + 1, n_span + 1)`` vertices.
 
-    Build with :meth:`build`. ``elements`` (n_span+1,), ``weights`` (n_span+1, k) shape-function
-    values of each station in its element, ``frames0`` (n_span+1, 3, 3) undeformed station frames
-    (twist included), ``offsets_B`` (n_chord+1, n_span+1, 3) vertex offsets in the station frame.
+    Build with :meth:`build`.
+
+    Attributes
+    ----------
+    beam : structures.Beam
+        The beam the strips are carried by.
+    elements : (n_span + 1,) int ndarray
+        The element each spanwise station lies in.
+    weights : (n_span + 1, k) ndarray
+        Shape-function values of each station in its element (k nodes per element).
+    frames0 : (n_span + 1, 3, 3) ndarray
+        Undeformed station frames, twist included: columns e1, e2, e3 of B in G components.
+    offsets_B : (n_chord + 1, n_span + 1, 3) ndarray
+        Vertex offsets from the station points, m, in the station's B frame (along e2,
+        positive towards the leading edge).
     """
 
     beam: st.Beam
@@ -55,7 +67,23 @@ class StripMap:
     @classmethod
     def build(cls, beam: st.Beam, span_fractions: np.ndarray, chord: np.ndarray, elastic_axis: float,
               chord_fractions: np.ndarray, twist_rad: np.ndarray) -> "StripMap":
-        """Stations at ``span_fractions`` of the reference line's length; chord (n_span+1,) m."""
+        """Stations at ``span_fractions`` of the reference line's length.
+
+        Parameters
+        ----------
+        beam : structures.Beam
+            The beam that carries the strips.
+        span_fractions : (n_span + 1,) array_like
+            Spanwise stations, fractions of the reference line's length from the root.
+        chord : (n_span + 1,) array_like
+            Chord at the stations, m.
+        elastic_axis : float
+            Position of the reference line, fraction of the chord from the leading edge.
+        chord_fractions : (n_chord + 1,) array_like
+            Chordwise vertex positions, fractions of the chord from the leading edge.
+        twist_rad : (n_span + 1,) array_like
+            Built-in twist of the stations about e1, rad, nose up positive.
+        """
         lengths = beam.element_lengths
         ends = np.concatenate([[0.0], np.cumsum(lengths)])
         s = np.asarray(span_fractions) * ends[-1]
@@ -96,7 +124,13 @@ class StripMap:
         return chi, jac, np.einsum("sk,skd->sd", self.weights, chi)
 
     def stations(self, state: st.BeamState | None) -> tuple[np.ndarray, np.ndarray]:
-        """Station points (n_span+1, 3) m and frames (n_span+1, 3, 3) in G at ``state``."""
+        """Station points (n_span+1, 3) m and frames (n_span+1, 3, 3) in G at ``state``.
+
+        Parameters
+        ----------
+        state : structures.BeamState or None
+            A configuration of ``beam``; None: undeformed.
+        """
         beam = self.beam
         conn = beam.elements[self.elements]  # (n_st, k)
         x0 = beam.nodes[conn]
@@ -108,7 +142,13 @@ class StripMap:
         return points, crv_to_matrix(psi_s) @ self.frames0
 
     def vertices(self, state: st.BeamState | None) -> np.ndarray:
-        """Lattice vertices (n_chord+1, n_span+1, 3) m, G frame, at ``state`` (undeformed if None)."""
+        """Lattice vertices (n_chord+1, n_span+1, 3) m, G frame, at ``state`` (undeformed if None).
+
+        Parameters
+        ----------
+        state : structures.BeamState or None
+            A configuration of ``beam``; None: undeformed.
+        """
         points, frames = self.stations(state)
         return points[None] + np.einsum("sab,isb->isa", frames, self.offsets_B)
 
@@ -154,6 +194,11 @@ class StripMap:
         Vertex velocities are the same matrix times the dof rates. The rotation's derivative
         is taken once per station (with the CRV interpolation and unwrapping folded in) and
         applied to every vertex of its strip.
+
+        Parameters
+        ----------
+        state : structures.BeamState or None
+            A configuration of ``beam``; None: undeformed.
         """
         state = state if state is not None else st.BeamState.undeformed(self.beam)
         _, wrap_jac, psi_s = self._station_crvs(state)
@@ -199,6 +244,13 @@ class StripMap:
         """Generalised forces (n_dof,) of forces (n_chord+1, n_span+1, 3) N, G, at the lattice vertices.
 
         ``J(q)^T f``: exactly work-conjugate to the beam's degrees of freedom.
+
+        Parameters
+        ----------
+        state : structures.BeamState or None
+            A configuration of ``beam``; None: undeformed.
+        vertex_forces : (n_chord + 1, n_span + 1, 3) array_like
+            Forces at the lattice vertices, N, G frame.
         """
         return self.jacobian(state).T @ np.asarray(vertex_forces).ravel()
 
@@ -206,6 +258,13 @@ class StripMap:
         """d/dq of ``generalized_forces`` at fixed vertex forces: sparse (n_dof, n_dof).
 
         The forces' lever arms turn with the sections (second derivative of the rotated offsets).
+
+        Parameters
+        ----------
+        state : structures.BeamState or None
+            A configuration of ``beam``; None: undeformed.
+        vertex_forces : (n_chord + 1, n_span + 1, 3) array_like
+            Forces at the lattice vertices, N, G frame, held fixed.
         """
         state = state if state is not None else st.BeamState.undeformed(self.beam)
         chi, wrap_jac, psi_s = self._station_crvs(state)
@@ -233,5 +292,13 @@ class StripMap:
         return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
 
     def nodal_loads(self, state: st.BeamState | None, ring_forces: np.ndarray) -> st.Loads:
-        """Beam Loads (work-conjugate generalised forces) of aerodynamic forces at the ring vertices."""
+        """Beam Loads (work-conjugate generalised forces) of aerodynamic forces at the ring vertices.
+
+        Parameters
+        ----------
+        state : structures.BeamState or None
+            A configuration of ``beam``; None: undeformed.
+        ring_forces : (n_chord + 1, n_span + 1, 3) array_like
+            Forces at the vortex-ring vertices, N, G frame.
+        """
         return st.Loads(generalized=self.generalized_forces(state, self.ring_transpose(ring_forces)))

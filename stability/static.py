@@ -53,22 +53,38 @@ class StaticEquilibrium:
 
     Attributes
     ----------
-    model : the AeroelasticModel it belongs to (wing, pitched beam, strip maps, device).
-    condition : the FlightCondition (velocity, density, alpha_deg, gravity).
-    settings : the StaticSettings of the solve.
-    beam_state : structures.BeamState at equilibrium (its loads are the aero and gravity loads).
-    lattice : the deformed aerowarp.Lattice the loads were computed on (its shape is the one
-        before the last structural update, which is below ``tol``).
-    aero : the aerowarp.SteadySolution on it (circulation, vertex forces).
-    aero_loads : structures.Loads, the aerodynamic generalised forces on the beam.
-    lift : N, component of the aerodynamic force normal to the free stream (+z), meshed half.
-    aero_force : (3,) N, G frame, total aerodynamic force on the meshed half.
-    root_force, root_moment : (3,) N, N m, G frame: the reaction the clamp exerts on the wing
-        (moment about the root node), balancing aerodynamics and gravity.
-    tip_displacement : (3,) m, G frame, of the reference line's tip from its undeformed
-        (pitched) position.
-    iterations : coupling iterations. history : update norms per iteration.
-    timings : seconds spent in "aero" and "structure".
+    model : AeroelasticModel
+        The model it belongs to (wing, pitched beam, strip maps, device).
+    condition : FlightCondition
+        The flight condition (velocity, density, alpha_deg, gravity).
+    settings : StaticSettings
+        The settings of the solve.
+    beam_state : structures.BeamState
+        The beam at equilibrium (its loads are the aero and gravity loads).
+    lattice : aerowarp.Lattice
+        The deformed lattice the loads were computed on (its shape is the one before the last
+        structural update, which is below ``tol``).
+    aero : aerowarp.SteadySolution
+        The steady solution on it (circulation, vertex forces).
+    aero_loads : structures.Loads
+        The aerodynamic generalised forces on the beam.
+    lift : float
+        Component of the aerodynamic force normal to the free stream (+z), N, meshed half.
+    aero_force : (3,) ndarray
+        Total aerodynamic force on the meshed half, N, G frame.
+    root_force, root_moment : (3,) ndarray
+        The reaction the clamp exerts on the wing, N and N m, G frame (moment about the root
+        node), balancing aerodynamics and gravity.
+    tip_displacement : (3,) ndarray
+        Displacement of the reference line's tip from its undeformed (pitched) position, m,
+        G frame.
+    iterations : int
+        Coupling iterations.
+    history : tuple of float
+        Relative update of each coupling iteration: the largest change of a free dof over the
+        largest free dof (dimensionless); the solve stops at ``settings.tol``.
+    timings : dict
+        Seconds spent in "aero" and "structure".
 
     ``wing``, ``velocity`` (m/s), ``density`` (kg/m^3), ``alpha_deg``, ``gravity``, ``beam``
     (pitched) and ``strips`` read through to the model and the condition.
@@ -119,7 +135,15 @@ class StaticEquilibrium:
         return self.condition.gravity
 
     def plot(self, ax=None, show_lattice: bool = True):
-        """3-D plot of the deformed wing, its lattice and its reference line; returns the axes."""
+        """3-D plot of the deformed wing, its lattice and its reference line; returns the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib 3-D Axes or None
+            The axes to draw on (None: those of a new figure).
+        show_lattice : bool
+            Draw the deformed lattice as a wireframe.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -166,7 +190,13 @@ def section_incidence_deg(lattice: aerowarp.Lattice) -> np.ndarray:
     """Geometric incidence (deg, nose up) of each chordwise strip line of each surface to the
     free stream (+x): the angle from the stream to the chord line (leading to trailing edge),
     both projected on the plane normal to the local span direction. (N + 1,) per surface,
-    concatenated."""
+    concatenated.
+
+    Parameters
+    ----------
+    lattice : aerowarp.Lattice
+        The (deformed) lattice, vertices in m, G frame; every surface counts.
+    """
     out = []
     for v in lattice.surfaces:
         chord = v[-1] - v[0]

@@ -16,8 +16,16 @@ __all__ = ["BendingTest", "DeformedModes", "bending_test", "deformed_modes"]
 class BendingTest:
     """Tip vertical displacement against a tip mass under gravity.
 
-    masses : (n,) kg. tip_displacement : (n,) m, G-frame z of the tip (negative: down).
-    slope_m_per_kg : least-squares slope of the displacement up to ``fit_up_to`` kg, m/kg.
+    Attributes
+    ----------
+    masses : (n,) ndarray
+        Tip masses, kg.
+    tip_displacement : (n,) ndarray
+        Tip node displacement along z of G at each mass, m (negative: down).
+    slope_m_per_kg : float
+        Least-squares slope of ``tip_displacement`` against ``masses`` up to ``fit_up_to``, m/kg.
+    fit_up_to : float
+        Largest mass in the fit, kg.
     """
 
     masses: np.ndarray
@@ -32,11 +40,17 @@ def bending_test(beam: st.Beam, masses, offset_B=(0.0, 0.0, 0.0), fit_up_to: flo
 
     Parameters
     ----------
-    masses : (n,) kg, increasing, starting at 0 (the self-weight reference).
-    offset_B : (3,) m, the mass's position from the tip node in its section frame
-        (e2 towards the leading edge).
-    fit_up_to : kg, the range of the linear fit of the slope.
-    gravity : (3,) m/s^2, G frame.
+    beam : structures.Beam
+        The beam, clamped at its root; the mass goes at its ``tip_node``.
+    masses : (n,) array_like
+        Tip masses, kg, increasing, starting at 0 (the self-weight reference).
+    offset_B : (3,) array_like
+        The mass's position from the tip node, m, in the tip's section frame B (e2 towards
+        the leading edge).
+    fit_up_to : float
+        Largest mass of the linear fit of the slope, kg.
+    gravity : (3,) array_like
+        Gravity's acceleration, m/s^2, G frame.
     """
     masses = np.asarray(masses, dtype=float)
     if masses.ndim != 1 or masses.size < 2 or np.any(np.diff(masses) <= 0) or masses[0] < 0:
@@ -60,8 +74,17 @@ def bending_test(beam: st.Beam, masses, offset_B=(0.0, 0.0, 0.0), fit_up_to: flo
 class DeformedModes:
     """Natural frequencies along a static deformation path, modes tracked by shape.
 
-    tip_displacement : (n_load,) m, G-frame z of the tip. loads : (n_load,) the load magnitudes.
-    frequencies_hz : (n_load, n_modes), column j follows unloaded mode j. names : (n_modes,).
+    Attributes
+    ----------
+    loads : (n_load,) ndarray
+        Tip force magnitudes, N (the ``tip_forces`` of :func:`deformed_modes`).
+    tip_displacement : (n_load,) ndarray
+        Tip displacement along z of G at each equilibrium, m.
+    frequencies_hz : (n_load, n_modes) ndarray
+        Natural frequencies, Hz; column j follows unloaded mode j.
+    names : list of str
+        (n_modes,) names of the modes at the first load (``structures.classify``: "OOP",
+        "T", "IP" or "X").
     """
 
     loads: np.ndarray
@@ -75,6 +98,18 @@ def deformed_modes(beam: st.Beam, tip_forces, n_modes: int = 5, follower: bool =
 
     Each equilibrium starts from the previous one; modes are tracked from step to step by the
     modal assurance criterion, so a column follows one mode through frequency crossings.
+
+    Parameters
+    ----------
+    beam : structures.Beam
+        The beam, clamped at its root.
+    tip_forces : (n_load,) array_like
+        Tip force magnitudes, N, in the order the path is followed; the modes at the first
+        (0: the unloaded beam) are the reference of the tracking and the names.
+    n_modes : int
+        Modes reported (three more are tracked to match one entering from above).
+    follower : bool
+        The force along the tip section's e3 (B frame), turning with it; False: along z of G.
     """
     forces = np.asarray(tip_forces, dtype=float)
     track_size = n_modes + 3  # extra modes so that one entering from above can be matched

@@ -54,22 +54,56 @@ class Checkpoint:
     """Everything an :class:`AeroelasticStepper` needs to resume a run (host arrays), and what
     the run was, so that a stepper of another run refuses it.
 
+    The fields of the run's identity (``model_key`` to ``gust_key``) take their "unknown"
+    defaults in a file written before they were recorded.
+
     Attributes
     ----------
-    step : steps taken. time : s.
-    q, qd, qdd, accel : (n_dof,) the beam's state (generalised-alpha variables included).
-    loads_generalized : (n_dof,) the generalised aerodynamic forces of the last step;
-    loads_previous : those of the step before (empty at the start): the predictor's extrapolation.
-    vertices : (n_chord + 1, n_span + 1, 3) m, G frame: the lattice.
-    wake : (n_wake + 1, n_span + 1, 3) m, G frame; wake_gamma : (n_wake, n_span) m^2/s.
-    gamma_history : (2, n_panels) bound circulation of the last two steps, newest first.
-    aero_steps : steps the UVLM state has taken. omega : Aitken relaxation factor carried over.
-    lu_vertices : (n_chord + 1, n_span + 1, 3) m, G frame: the lattice whose influence matrix
-        the UVLM's LU factors are of (empty: none); lu_age : steps since they were computed.
-    model_key : the AeroelasticModel's key (wing content and root angle; "" unknown).
-    velocity (m/s), density (kg/m^3), alpha_deg, gravity : the run's flight condition
-        (velocity NaN: unknown). dt : s, the time step. n_wake : wake rows.
-    gust_key : a hash of the gust ("" unknown).
+    step : int
+        Steps taken.
+    time : float
+        Time of the state, s.
+    q, qd, qdd, accel : (n_dof,) ndarray
+        The beam's state: dofs (m, rad; G frame), their first and second time derivatives, and
+        the generalised-alpha acceleration-like variable.
+    loads_generalized : (n_dof,) ndarray
+        The generalised aerodynamic forces of the last step (N, N m).
+    vertices : (n_chord + 1, n_span + 1, 3) ndarray
+        The lattice, m, G frame.
+    wake : (n_wake + 1, n_span + 1, 3) ndarray
+        The wake's ring vertices, m, G frame.
+    wake_gamma : (n_wake, n_span) ndarray
+        The wake's ring circulations, m^2/s.
+    gamma_history : (2, n_panels) ndarray
+        Bound circulation of the last two steps, m^2/s, newest first.
+    aero_steps : int
+        Steps the UVLM state has taken.
+    omega : float
+        Aitken relaxation factor of the strong coupling, carried over to the next step.
+    lu_vertices : (n_chord + 1, n_span + 1, 3) ndarray
+        The lattice whose influence matrix the UVLM's LU factors are of, m, G frame (empty:
+        none).
+    lu_age : int
+        Steps since those factors were computed.
+    loads_previous : (n_dof,) ndarray
+        The generalised aerodynamic forces of the step before the last (empty at the start):
+        the predictor's extrapolation.
+    model_key : str
+        The AeroelasticModel's key (wing content and root angle; "": unknown).
+    velocity : float
+        The run's free-stream speed, m/s (NaN: unknown).
+    density : float
+        The run's air density, kg/m^3 (NaN: unknown).
+    alpha_deg : float
+        The run's root pitch, deg, nose up (NaN: unknown).
+    gravity : bool
+        Whether gravity acts on the beam in the run.
+    dt : float
+        The time step, s (NaN: unknown).
+    n_wake : int
+        Wake rows of the run (-1: unknown).
+    gust_key : str
+        A hash of the gust ("": unknown).
     """
 
     step: int
@@ -156,9 +190,19 @@ class Checkpoint:
 class StepResult:
     """What one coupled step produced.
 
-    time : s. beam_state : structures.BeamState at the new time. forces : aerowarp.UnsteadyForces.
-    subiterations : passes taken. update_history : infinity norm of the dof update of each
-    strong-coupling pass (m, rad).
+    Attributes
+    ----------
+    time : float
+        The new time, s.
+    beam_state : structures.BeamState
+        The beam at the new time.
+    forces : aerowarp.UnsteadyForces
+        The aerodynamic forces of the step.
+    subiterations : int
+        Strong-coupling passes taken.
+    update_history : tuple of float
+        Infinity norm of the dof update of each strong-coupling pass (m, rad; empty with weak
+        coupling).
     """
 
     time: float
@@ -505,25 +549,46 @@ class TimeHistory:
 
     Attributes
     ----------
-    time : (n_t,) s, from 0 (the static equilibrium) at the output steps.
-    tip_displacement : (n_t, 3) m, G frame: the beam tip from its undeformed pitched position, so
-        that ``tip_displacement[0]`` is the static tip deflection: that of the equilibrium with
-        the run's finite wake (``settings.trim``, the default), which differs from
+    time : (n_t,) ndarray
+        Time of the output steps, s, from 0 (the static equilibrium).
+    tip_displacement : (n_t, 3) ndarray
+        The beam tip from its undeformed pitched position, m, G frame, so that
+        ``tip_displacement[0]`` is the static tip deflection: that of the equilibrium with the
+        run's finite wake (``settings.trim``, the default), which differs from
         ``equilibrium.tip_displacement`` (horseshoe wake) by the wake's truncation; or
         ``equilibrium.tip_displacement`` itself without the trim.
-    lift : (n_t,) N, meshed half, normal to the free stream (+z).
-    aero_force : (n_t, 3) N, G frame, total aerodynamic force on the meshed half.
-    root_force, root_moment : (n_t, 3) N, N m, G frame: the reaction the clamp exerts on the wing
-        (moment about the root node), from the elastic and inertia forces of the elements at the
-        clamp at the current state (the sign convention of ``StaticEquilibrium.root_force``:
-        minus the lift at rest).
-    beam_states : list of structures.BeamState at the output steps.
-    wake : list of aerowarp Wake snapshots at the output steps (empty unless asked for).
-    subiterations : (n_t,) coupling passes per output step (0 at t = 0).
-    equilibrium : the StaticEquilibrium the run started from (``model`` and ``condition`` read
-        through to it).
-    settings : CouplingSettings. gust : the aerowarp.Gust. velocity (m/s), density, alpha_deg.
-    dt : s. n_wake : wake rows. timings : seconds in "aero", "structure", "coupling", "total".
+    lift : (n_t,) ndarray
+        Lift of the meshed half, N, normal to the free stream (+z).
+    aero_force : (n_t, 3) ndarray
+        Total aerodynamic force on the meshed half, N, G frame.
+    root_force, root_moment : (n_t, 3) ndarray
+        The reaction the clamp exerts on the wing, N and N m, G frame (moment about the root
+        node), from the elastic and inertia forces of the elements at the clamp at the current
+        state (the sign convention of ``StaticEquilibrium.root_force``: minus the lift at rest).
+    beam_states : list of structures.BeamState
+        The beam at the output steps.
+    wake : list of aerowarp.Wake
+        Wake snapshots at the output steps (empty unless asked for).
+    subiterations : (n_t,) int ndarray
+        Coupling passes per output step (0 at t = 0).
+    equilibrium : StaticEquilibrium
+        The equilibrium the run started from (``model`` and ``condition`` read through to it).
+    settings : CouplingSettings
+        The settings of the run.
+    gust : aerowarp.Gust or None
+        The gust of the run (None: none).
+    velocity : float
+        Free-stream speed, m/s.
+    density : float
+        Air density, kg/m^3.
+    alpha_deg : float
+        Root pitch, deg, nose up.
+    dt : float
+        Time step, s.
+    n_wake : int
+        Wake rows.
+    timings : dict
+        Seconds in "aero", "structure", "coupling" and "total".
     """
 
     time: np.ndarray
@@ -571,7 +636,13 @@ class TimeHistory:
         return n / self.timings["total"] if self.timings.get("total") else float("nan")
 
     def plot(self, fig=None):
-        """Tip displacement (z, and x), lift, root shear and bending moment against time."""
+        """Tip displacement (z, and x), lift, root shear and bending moment against time.
+
+        Parameters
+        ----------
+        fig : matplotlib Figure or None
+            The figure to draw on, in a 2 x 2 grid of axes (None: a new one). Returned.
+        """
         import matplotlib.pyplot as plt
 
         fig = fig or plt.figure(figsize=(8, 7))
@@ -601,8 +672,19 @@ class TimeHistory:
 
     def frames(self, out_dir, scale: float = 1.0, gif: str | None = None, every: int = 1) -> list:
         """Animation-ready frames of the deformed shapes: one PNG per stored beam state in
-        ``out_dir`` (and a GIF ``out_dir / gif`` if named). ``scale`` magnifies the displacement
-        from the equilibrium. Returns the PNG paths."""
+        ``out_dir`` (and a GIF ``out_dir / gif`` if named). Returns the PNG paths.
+
+        Parameters
+        ----------
+        out_dir : str or path-like
+            Folder of the frames (created if missing).
+        scale : float
+            Magnification of the displacement from the equilibrium (1: true size).
+        gif : str or None
+            File name of a GIF of the frames in ``out_dir`` (None: no GIF).
+        every : int
+            Draw every this many stored beam states.
+        """
         import pathlib
 
         import matplotlib.pyplot as plt

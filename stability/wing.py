@@ -99,12 +99,40 @@ class WingModel:
 
         Parameters
         ----------
-        semi_span, chord : m. elastic_axis, cg : chord fractions from the leading edge.
-        mass_per_length : kg/m. torsional_inertia : kg m, about the reference (elastic) axis.
-        EI_flap, GJ, EI_edge : N m^2. EA, GA : N (default: 1e4 times the bending stiffness
-        over the chord squared, which makes the section inextensible and shear-rigid).
-        n_elements, element_nodes : the beam mesh. n_chord, n_span : the lattice.
-        kwargs : further WingModel fields (twist_deg, spacing, wake_length_chords, symmetry, name).
+        semi_span : float
+            Length of the beam along +y, m.
+        chord : float
+            Chord, m.
+        elastic_axis : float
+            Position of the beam reference line (elastic axis), fraction of the chord from the
+            leading edge.
+        cg : float
+            Position of the sections' centre of mass, fraction of the chord from the leading
+            edge.
+        mass_per_length : float
+            Mass per unit span, kg/m.
+        torsional_inertia : float
+            Mass moment of inertia per unit span about the reference (elastic) axis, kg m.
+        EI_flap : float
+            Bending stiffness about e2 (out of plane, flap), N m^2.
+        GJ : float
+            Torsional stiffness, N m^2.
+        EI_edge : float
+            Bending stiffness about e3 (in plane, edgewise), N m^2.
+        n_elements : int
+            Beam elements.
+        n_chord, n_span : int
+            Chordwise and spanwise panels of the lattice.
+        EA : float or None
+            Axial stiffness, N (None: 1e4 times the largest of EI_flap, EI_edge and GJ over the
+            chord squared, which makes the section inextensible).
+        GA : float or None
+            Shear stiffness in both transverse directions, N (None: as EA's default, which
+            makes the section shear-rigid).
+        element_nodes : int
+            Nodes per beam element, 2 or 3.
+        **kwargs
+            Further WingModel fields (twist_deg, spacing, wake_length_chords, symmetry, name).
         """
         rigid = 1e4 * max(EI_flap, EI_edge, GJ) / chord**2
         beam = st.Beam.uniform(
@@ -139,7 +167,14 @@ class WingModel:
         return float(self.beam.element_lengths.sum())
 
     def pitched_beam(self, alpha_deg: float) -> st.Beam:
-        """The beam with its root pitched nose-up by ``alpha_deg`` about +y, as a tunnel model."""
+        """The beam with its root pitched nose-up by ``alpha_deg`` about +y, as a tunnel model.
+
+        Parameters
+        ----------
+        alpha_deg : float
+            Root pitch, deg, nose up: the nodes and section frames turn about +y of G through
+            the origin (0: the beam itself).
+        """
         if alpha_deg == 0.0:
             return self.beam
         rot = _rot_y(np.radians(alpha_deg))
