@@ -9,6 +9,7 @@ structural studies of wing beams. The command line (``aerowarp``) is in ``stabil
 
 from . import cases
 from .aeroelastic import LinearModel, linear_model, linear_system
+from .exceptions import Interrupted
 from .flutter import FlutterEvent, FlutterResult, StructuralModeError, flutter_sweep
 from .mapping import StripMap
 from .model import AeroelasticModel, FlightCondition, ModelMismatchError
@@ -23,7 +24,7 @@ from .wing import WingModel
 __all__ = [
     "AeroelasticConvergenceError", "AeroelasticModel", "AeroelasticStepper", "BendingTest", "Checkpoint",
     "CheckpointError", "CouplingSettings", "DeformedModes", "FlightCondition", "FlutterEvent",
-    "FlutterResult", "LinearModel", "LinearSettings", "ModelMismatchError", "StaticEquilibrium",
+    "FlutterResult", "Interrupted", "LinearModel", "LinearSettings", "ModelMismatchError", "StaticEquilibrium",
     "StaticSettings", "StepResult", "StripMap", "StructuralModeError", "TimeHistory", "WingModel",
     "bending_test", "cases", "deformed_modes", "flutter_sweep", "gust_response", "linear_model",
     "linear_system", "section_incidence_deg", "solve_equilibrium", "static_equilibrium", "static_sweep",

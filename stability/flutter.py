@@ -13,11 +13,15 @@ tip deflection, where known) interpolated alike.
 
 from __future__ import annotations
 
+import dataclasses
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+
+from .exceptions import Interrupted
 
 __all__ = ["FlutterEvent", "FlutterResult", "flutter_sweep", "select_structural_modes", "track_modes",
            "find_events", "plot_vg", "plot_root_locus", "StructuralModeError"]
@@ -42,9 +46,11 @@ class FlutterEvent:
         z (G) displacement of the reference equilibrium's tip at the crossing, m (NaN if
         unknown).
     kind : str
-        "onset" (the mode becomes unstable) or "restabilisation".
+        "onset" (the mode becomes unstable), "restabilisation", or "divergence": the sweep's
+        static equilibrium failed at ``speed`` (no equilibrium near the previous speed's; the
+        sweep ends there, frequency 0, mode -1).
     mode : int
-        Index of the tracked mode (a column of ``FlutterResult.damping``).
+        Index of the tracked mode (a column of ``FlutterResult.damping``; -1 for a divergence).
     """
 
     speed: float
@@ -98,7 +104,8 @@ class FlutterResult:
         if not self.onsets:
             return (f"no damping zero crossing between {self.velocities[0]:g} and "
                     f"{self.velocities[-1]:g} m/s")
-        return "; ".join(f"{e.kind} of mode {e.mode} at {e.speed:.2f} m/s, {e.frequency_hz:.2f} Hz"
+        return "; ".join(f"static divergence at {e.speed:.2f} m/s (the sweep ends)" if e.kind == "divergence"
+                         else f"{e.kind} of mode {e.mode} at {e.speed:.2f} m/s, {e.frequency_hz:.2f} Hz"
                          + ("" if np.isnan(e.tip_deflection) else f", tip {e.tip_deflection:.4f} m")
                          for e in self.onsets)
 
@@ -181,6 +188,10 @@ def plot_vg(result: FlutterResult, names=None, axes=None, max_frequency_hz: floa
         axes[1].plot(result.velocities, result.frequency_hz[:, j], "-", lw=1.2, color=line.get_color())
     axes[0].axhline(0.0, color="k", lw=0.8)
     for e in result.onsets:
+        if e.kind == "divergence":
+            for ax in axes:
+                ax.axvline(e.speed, color="r", ls="--", lw=1.0, label="static divergence")
+            continue
         if e.mode not in shown:
             continue
         axes[0].plot(e.speed, 0.0, "kv" if e.kind == "onset" else "k^", ms=6)
@@ -300,18 +311,46 @@ def flutter_sweep(
 
     speeds = tqdm(velocities, desc=f"flutter, {model.alpha_deg:g} deg", unit="speed", disable=not progress,
                   leave=False)
-    base = None
+    base, results, stop = None, [], None
     if not deformed:  # one linearisation, rescaled to every speed
         base = linear_model(model, float(np.median(velocities)), density, deformed=False, gravity=gravity,
                             settings=settings)
-        results = []
         with aerowarp.blas_threads(model.device):
-            for v in speeds:
-                t0 = time.perf_counter()
-                system = rescaled(base, v)
-                results.append((modes(system, v), 0.0, {"coupling": time.perf_counter() - t0}))
+            try:
+                for v in speeds:
+                    t0 = time.perf_counter()
+                    system = rescaled(base, v)
+                    results.append((modes(system, v), 0.0, {"coupling": time.perf_counter() - t0}))
+            except KeyboardInterrupt as err:
+                stop = ("interrupted", float(v), err)
     else:
-        results = _deformed_sweep(model, speeds, density, gravity, settings, modes)
+        stop = _deformed_sweep(model, speeds, density, gravity, settings, modes, results)
+    info = dict(density=float(density), alpha_deg=model.alpha_deg, deformed=bool(deformed), n_modes=n_modes,
+                gravity=bool(gravity), device=model.device, linear=settings)
+    if base is not None:
+        info["linearisation_timings"] = base.timings
+    if stop is not None and not results:
+        raise stop[2]           # nothing finished to keep
+    result = _assemble(velocities[:len(results)], results, info, model)
+    if stop is None:
+        return result
+    kind, speed, err = stop
+    if kind == "interrupted":
+        raise Interrupted(f"at {speed:g} m/s", result) from err
+    # a static equilibrium that does not exist (or was not found) ends the sweep there: the
+    # speeds before it are kept and the end is an event of its own
+    warnings.warn(f"flutter_sweep: the static equilibrium failed at {speed:g} m/s ({err}); the "
+                  f"result holds the {len(results)} speeds before it and a 'divergence' event",
+                  stacklevel=2)
+    event = FlutterEvent(speed, 0.0, float("nan"), "divergence", -1)
+    return dataclasses.replace(result, onsets=sorted([*result.onsets, event], key=lambda e: e.speed),
+                               settings=dict(result.settings, stopped=f"static equilibrium failed at {speed:g} m/s"))
+
+
+def _assemble(velocities: np.ndarray, results: list, info: dict, model) -> FlutterResult:
+    """The FlutterResult of per-speed ``(modes(...), tip, timings)``: modes tracked across the
+    speeds, events located, a warning for an event located across a gap wider than the sweep's
+    step."""
     eigs, picked, shapes, tips, timings = [], [], [], [], []
     for (lam, lam_picked, shape, t_eig), tip, stage_timings in results:
         eigs.append(lam)
@@ -327,36 +366,55 @@ def flutter_sweep(
     for i, e in enumerate(eigs):
         all_eigs[i, : e.size] = e
     events = find_events(velocities, damping, freq, np.array(tips))
-    info = dict(density=float(density), alpha_deg=model.alpha_deg, deformed=bool(deformed), n_modes=n_modes,
-                gravity=bool(gravity), device=model.device, linear=settings, timings=timings)
-    if base is not None:
-        info["linearisation_timings"] = base.timings
-    return FlutterResult(velocities, all_eigs, damping, freq, tracked, np.array(tips), events, info, model)
+    if velocities.size > 2:
+        gaps = np.diff(velocities)
+        step = float(np.median(gaps))
+        for e in events:
+            i = int(np.clip(np.searchsorted(velocities, e.speed) - 1, 0, gaps.size - 1))
+            if gaps[i] > 1.5 * step:
+                warnings.warn(f"the {e.kind} at {e.speed:.2f} m/s is interpolated across a gap of "
+                              f"{gaps[i]:g} m/s ({velocities[i]:g}-{velocities[i + 1]:g}), wider than "
+                              f"the sweep's step of {step:g} m/s", stacklevel=3)
+    return FlutterResult(velocities, all_eigs, damping, freq, tracked, np.array(tips), events,
+                         dict(info, timings=timings), model)
 
 
-def _deformed_sweep(model, speeds, density: float, gravity: bool, settings, modes) -> list:
+def _deformed_sweep(model, speeds, density: float, gravity: bool, settings, modes, results: list):
     """The deformed sweep as a two-stage pipeline over the speeds: the main thread solves the
     equilibrium and builds the full-order linear model of one speed (Warp kernels, its own CPU
     threads) while a worker reduces, couples and solves the eigenvalue problem of the speed
     before (dense algebra on one BLAS thread), so the two share the cores. Each equilibrium
     starts from the previous one, as in a plain loop; the results are the same.
-    Returns, per speed, ``(modes(...), tip deflection, timings)``."""
+
+    Appends, per finished speed, ``(modes(...), tip deflection, timings)`` to ``results``.
+    Returns None, or where the sweep stopped early: ``("interrupted" or "diverged", speed, error)``
+    (Ctrl-C or SIGTERM; a static equilibrium that failed), the speeds before it finished."""
     from concurrent.futures import ThreadPoolExecutor
 
     import aerowarp
 
     from .aeroelastic import linearise, reduce
+    from .static import AeroelasticConvergenceError
 
     def finish(stage):
         lin = reduce(stage, settings)
         return modes(lin.system, stage.velocity), lin.tip_deflection, lin.timings
 
-    eq, futures = None, []
+    eq, futures, stop = None, [], None
     with aerowarp.blas_threads(model.device), ThreadPoolExecutor(max_workers=1) as pool:
         for v in speeds:
-            stage = linearise(model, model.condition(v, density, gravity), settings, True, eq)
+            try:
+                stage = linearise(model, model.condition(v, density, gravity), settings, True, eq)
+            except AeroelasticConvergenceError as err:
+                stop = ("diverged", float(v), err)
+                break
+            except KeyboardInterrupt as err:
+                stop = ("interrupted", float(v), err)
+                break
             eq = stage.equilibrium
             if futures:
                 futures[-1].result()    # at most two speeds in flight: one reducing, one building
             futures.append(pool.submit(finish, stage))
-        return [f.result() for f in futures]
+        for f in futures:               # the speeds in flight finish (under a second each)
+            results.append(f.result())
+    return stop

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import numbers
 import warnings
 from dataclasses import dataclass
 
@@ -41,12 +42,12 @@ class ModelMismatchError(ValueError):
 
 
 def _scalar(name: str, value, unit: str) -> float:
-    if isinstance(value, (bool, np.bool_)) or np.ndim(value) != 0:
+    """``value`` as a finite float; a clear error naming ``name`` for anything else (arrays,
+    strings, booleans, NaN, inf)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.ndarray)) \
+            or np.ndim(value) != 0:
         raise TypeError(f"{name} must be a real number ({unit}), got {value!r}")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number ({unit}), got {value!r}") from None
+    out = float(value)
     if not np.isfinite(out):
         raise ValueError(f"{name} must be finite ({unit}), got {value!r}")
     return out

@@ -36,10 +36,11 @@ import structures as st
 
 from .model import AeroelasticModel, FlightCondition, ModelMismatchError, as_model, fingerprint
 from .settings import CouplingSettings, resolve
+from .exceptions import Interrupted
 from .static import AeroelasticConvergenceError, StaticEquilibrium, _anderson, solve_equilibrium
 
 __all__ = ["CouplingSettings", "AeroelasticStepper", "Checkpoint", "CheckpointError", "StepResult",
-           "TimeHistory", "gust_response"]
+           "TimeHistory", "gust_response", "time_step"]
 
 log = logging.getLogger(__name__)
 
@@ -213,6 +214,53 @@ class StepResult:
 
 
 # ---------------------------------------------------------------------------- stepper
+#: A time step longer than this many chordwise panel lengths of travel warns; longer than
+#: ``MAX_PANELS_PER_STEP`` is refused (the wake's rings would be that many bound panels long).
+WARN_PANELS_PER_STEP = 2.0
+MAX_PANELS_PER_STEP = 10.0
+#: A time step shorter than this fraction of a panel's travel warns (the wake has ever more rows).
+MIN_PANELS_PER_STEP = 0.05
+
+
+def time_step(model: AeroelasticModel, velocity: float, settings: CouplingSettings) -> float:
+    """The run's time step, s: ``settings.dt``, or one chordwise panel of travel per step
+    (``mean chord / (n_chord V)``), checked against that panel time.
+
+    Parameters
+    ----------
+    model : AeroelasticModel
+        The wing.
+    velocity : float
+        Free-stream speed, m/s.
+    settings : CouplingSettings
+        Its ``dt`` (s, or None).
+
+    Raises
+    ------
+    ValueError
+        If ``dt`` is more than ``MAX_PANELS_PER_STEP`` panel times (it warns beyond
+        ``WARN_PANELS_PER_STEP``, and below ``MIN_PANELS_PER_STEP``).
+    """
+    wing = model.wing
+    panel_time = float(np.mean(wing.chord)) / (wing.n_chord * velocity)
+    if settings.dt is None:
+        return panel_time
+    dt = float(settings.dt)
+    ratio = dt / panel_time
+    where = (f"dt = {dt:.3g} s is {ratio:.3g} chordwise panels of travel at {velocity:g} m/s "
+             f"(one panel: {panel_time:.3g} s)")
+    if ratio > MAX_PANELS_PER_STEP:
+        raise ValueError(f"{where}: the wake's rings would be {ratio:.3g} panels long; use at most "
+                         f"{MAX_PANELS_PER_STEP:g} panels a step (dt <= {MAX_PANELS_PER_STEP * panel_time:.3g} s)")
+    if ratio > WARN_PANELS_PER_STEP:
+        warnings.warn(f"{where}: the shed wake is coarser than the wing's lattice and the unsteady "
+                      f"loads lose accuracy (one panel a step is the default)", stacklevel=3)
+    elif ratio < MIN_PANELS_PER_STEP:
+        warnings.warn(f"{where}: the wake gets {1 / ratio:.3g} rows per panel length (cost grows with "
+                      f"its rows)", stacklevel=3)
+    return dt
+
+
 class AeroelasticStepper:
     """Nonlinear beam + unsteady UVLM, one coupled step per :meth:`step` call.
 
@@ -265,7 +313,12 @@ class AeroelasticStepper:
         self.beam = model.beam
         self.strips = model.strips
         chord = float(np.mean(wing.chord))
-        self.dt = float(settings.dt) if settings.dt is not None else chord / (wing.n_chord * self.velocity)
+        self.dt = time_step(model, condition.velocity, settings)
+        length = getattr(gust, "length", None)
+        if length is not None and length < 2 * condition.velocity * self.dt:
+            warnings.warn(f"the gust is {length:g} m long, less than two steps of travel "
+                          f"({condition.velocity * self.dt:.3g} m a step): the run barely samples it",
+                          stacklevel=2)
         wake_chords = settings.wake_length_chords or wing.wake_length_chords
         n_wake = max(1, int(round(wake_chords * chord / (self.velocity * self.dt))))
         self.flow = aerowarp.UnsteadyFlow(free_stream=(self.velocity, 0.0, 0.0), density=self.density,
@@ -738,6 +791,7 @@ def gust_response(
     progress: bool = False,
     device: str | None = None,
     settings: CouplingSettings | None = None,
+    max_steps: int = 20000,
     **options,
 ) -> TimeHistory:
     """Nonlinear gust response of a wing from its static aeroelastic equilibrium.
@@ -769,6 +823,8 @@ def gust_response(
         Warp device of the lattice and the wake for the whole run (None: "cpu", or the model's).
     settings : CouplingSettings or None
         Time step, coupling, wake, integrator, gravity (defaults: ``CouplingSettings()``).
+    max_steps : int
+        Refuse, before any work, a run of more time steps than this (``duration / dt``).
     **options
         The fields of :class:`CouplingSettings` as keywords (``dt``, ``coupling``,
         ``free_wake``, ``wake_length_chords``, ``rho_inf``, ``tol``, ``gravity``,
@@ -777,6 +833,13 @@ def gust_response(
     Returns
     -------
     TimeHistory
+
+    Raises
+    ------
+    stability.exceptions.Interrupted
+        On Ctrl-C or SIGTERM, with the history up to the last finished step in ``partial``.
+    AeroelasticConvergenceError
+        If a step fails; the history up to the step before is in its ``partial``.
     """
     from tqdm import tqdm
 
@@ -785,19 +848,34 @@ def gust_response(
     if isinstance(output_every, bool) or int(output_every) != output_every or output_every < 1:
         raise ValueError(f"output_every must be a positive integer, got {output_every!r}")
     settings = resolve(CouplingSettings, settings, options, "gust_response")
-    stepper = AeroelasticStepper(wing, velocity, density, alpha_deg, gust, settings, device, equilibrium)
-    device = stepper.device
-    n_steps = int(np.ceil(duration / stepper.dt - 1e-9))
+    if isinstance(max_steps, bool) or int(max_steps) != max_steps or max_steps < 1:
+        raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+    model = as_model(wing, alpha_deg, device, "gust_response")
+    dt = time_step(model, model.condition(velocity, density).velocity, settings)
+    n_steps = int(np.ceil(duration / dt - 1e-9))
+    if n_steps > max_steps:
+        raise ValueError(f"duration = {duration:g} s in steps of dt = {dt:.3g} s is {n_steps} steps, more "
+                         f"than max_steps = {max_steps}: pass max_steps={n_steps} to run it")
+    log.info("gust response: %d steps of %.4g s", n_steps, dt)
+    stepper = AeroelasticStepper(model, velocity, density, None, gust, settings, None, equilibrium)
     rec = _Recorder(wake_snapshots)
     lift0, force0 = stepper.initial_lift()
     rec.add(stepper, lift0, force0, 0)
     t0 = _time.perf_counter()
     # the BLAS thread limit once for the run (each step's own is then a no-op)
-    with aerowarp.blas_threads(device):
-        for n in tqdm(range(1, n_steps + 1), desc="gust response", unit="step", disable=not progress):
-            result = stepper.step()
-            if n % output_every == 0 or n == n_steps:
-                rec.add(stepper, result.forces.lift, result.forces.force, result.subiterations)
+    with aerowarp.blas_threads(model.device):
+        try:
+            for n in tqdm(range(1, n_steps + 1), desc="gust response", unit="step", disable=not progress):
+                result = stepper.step()
+                if n % output_every == 0 or n == n_steps:
+                    rec.add(stepper, result.forces.lift, result.forces.force, result.subiterations)
+        except KeyboardInterrupt as err:
+            partial = rec.history(stepper, dict(stepper.timings, total=_time.perf_counter() - t0))
+            raise Interrupted(f"at t = {partial.time[-1]:.6g} s (step {stepper.n_steps} of {n_steps})",
+                              partial) from err
+        except AeroelasticConvergenceError as err:
+            err.partial = rec.history(stepper, dict(stepper.timings, total=_time.perf_counter() - t0))
+            raise
     timings = dict(stepper.timings, total=_time.perf_counter() - t0)
     return rec.history(stepper, timings)
 

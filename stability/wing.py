@@ -134,6 +134,14 @@ class WingModel:
         **kwargs
             Further WingModel fields (twist_deg, spacing, wake_length_chords, symmetry, name).
         """
+        for name, value in (("elastic_axis", elastic_axis), ("cg", cg)):
+            if not (np.ndim(value) == 0 and np.isfinite(value) and 0.0 <= value <= 1.0):
+                raise ValueError(f"{name} is a chord fraction in [0, 1] from the leading edge, got {value!r}")
+        for name, value in (("semi_span", semi_span), ("chord", chord), ("mass_per_length", mass_per_length),
+                            ("torsional_inertia", torsional_inertia), ("EI_flap", EI_flap), ("GJ", GJ),
+                            ("EI_edge", EI_edge)):
+            if not (np.ndim(value) == 0 and np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
         rigid = 1e4 * max(EI_flap, EI_edge, GJ) / chord**2
         beam = st.Beam.uniform(
             length=semi_span, n_elements=n_elements, EA=EA or rigid, GA=GA or rigid, GJ=GJ,

@@ -141,6 +141,7 @@ def test_restart_repeats_the_history_bit_for_bit(pazy_small, tmp_path):
 
 
 # ------------------------------------------------------------------ energy
+@pytest.mark.slow
 def test_beam_conserves_energy_about_the_deformed_wing():
     """Free vibration of the Pazy beam about its deformed state under a 2 N dead tip force (22 mm,
     4 % of the span), released from the static shape under 2.02 N (0.2 mm first-mode amplitude),
@@ -228,6 +229,7 @@ def _linear_about(stepper, n_modes=16):
 
 
 @pytest.mark.parametrize("alpha_deg", [0.0, 5.0])
+@pytest.mark.slow
 def test_small_gust_matches_the_linear_state_space(pazy_small, alpha_deg):
     """Pazy wing, 30 m/s, M = 8, N = 15, a 4-chord wake, a uniform 1-cos pulse of 0.1 % of U over
     0.05 s, trapezoidal beam (rho_inf = 1, the linear model's rule), 0.2 s (one period of the
@@ -284,6 +286,7 @@ def _harmonic_envelope(t, z, omega, start):
     return np.array(centres), np.array(amps)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not __import__("os").environ.get("AEROWARP_LONG_TESTS"),
                     reason="4 minutes on 2 cores: set AEROWARP_LONG_TESTS=1")
 def test_growth_above_flutter_matches_the_unstable_eigenvalue(pazy_small):
@@ -321,6 +324,7 @@ def _matrix_pencil(y, dt, order):
     return np.log(z) / dt
 
 
+@pytest.mark.slow
 def test_decay_below_flutter_matches_the_least_damped_eigenvalue(pazy_small):
     """Pazy M = 8, N = 15, 4-chord wake, 0 deg, 52 m/s (the linear onset is at 60.5 m/s). The linear
     analysis (``linear_model``, deformed=False) gives, below 100 Hz and aerodynamically damped,

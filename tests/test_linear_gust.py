@@ -67,6 +67,7 @@ def pazy_small():
     return stability.cases.pazy(n_chord=8, n_span=15, wake_length_chords=4.0)
 
 
+@pytest.mark.slow
 def test_short_gust_matches_the_nonlinear_response(pazy_small):
     """Pazy wing, 30 m/s, 0 deg, M = 8, N = 15, a 4-chord wake; a 1-cos gust one chord long
     (3.3 ms to pass a point, as long as it takes to cross the chord) of 0.1 % of U, its front

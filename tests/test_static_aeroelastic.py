@@ -243,6 +243,7 @@ def test_bad_input():
         stability.static_equilibrium(wing, velocity=5.0, speed=3.0)
 
 
+@pytest.mark.slow
 def test_divergence_is_reported_with_history():
     """An elastic axis far aft of the aerodynamic centre: past its divergence speed the coupled
     iteration wanders until its shape folds through the symmetry plane, a clear error with the

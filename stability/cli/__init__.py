@@ -5,12 +5,18 @@ library and reports; every computation lives in the library."""
 
 from __future__ import annotations
 
-import argparse
 import logging
+import signal
 import sys
+import threading
+import warnings
 from pathlib import Path
 
-from ._args import add_condition_arguments
+import structures as st
+import aerowarp
+
+from ..exceptions import Interrupted
+from ._args import Parser, UsageError, add_condition_arguments, check_out, count, fraction, positive
 from .commands import add_gust_arguments, run_flutter, run_gust_cli, run_static
 from .pazy import run_pazy
 
@@ -25,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     argv : list of str or None
         The arguments (default ``sys.argv[1:]``).
     """
-    parser = argparse.ArgumentParser(prog="aerowarp", description=__doc__)
+    parser = Parser(prog="aerowarp", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log solver progress")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("pazy", help="the Pazy wing analysis on the built-in model")
@@ -37,29 +43,60 @@ def main(argv: list[str] | None = None) -> int:
     add_condition_arguments(s, n_chord=16, n_span=60)
     f = sub.add_parser("flutter", help="flutter sweep of one wing (linearised, Krylov-reduced UVLM)")
     add_condition_arguments(f, n_chord=16, n_span=30, velocity=False)
-    f.add_argument("--speeds", type=float, nargs=3, default=[20.0, 90.0, 1.0],
+    f.add_argument("--speeds", type=positive, nargs=3, default=[20.0, 90.0, 1.0],
                    metavar=("START", "STOP", "STEP"), help="speed sweep, m/s")
     f.add_argument("--straight", action="store_true",
                    help="linearise the undeformed wing once and rescale (no static deformation)")
-    f.add_argument("--wake-chords", type=float, default=10.0, help="wake length, chords")
-    f.add_argument("--n-modes", type=int, default=16, help="structural modes")
-    f.add_argument("--damping", type=float, default=0.0, help="modal structural damping ratio")
-    f.add_argument("--max-frequency", type=float, default=120.0, help="plot modes below this, Hz")
+    f.add_argument("--wake-chords", type=positive, default=10.0, help="wake length, chords")
+    f.add_argument("--n-modes", type=count, default=16, help="structural modes")
+    f.add_argument("--damping", type=fraction, default=0.0, help="modal structural damping ratio")
+    f.add_argument("--max-frequency", type=positive, default=120.0, help="plot modes below this, Hz")
     f.add_argument("--no-progress", action="store_true", help="no progress bar")
     g = sub.add_parser("gust", help="nonlinear gust response of one wing")
     add_gust_arguments(g)
     args = parser.parse_args(argv)
+    command = sub.choices[args.command]
     if args.verbose:
         logging.basicConfig(level=logging.INFO)
-    if args.command == "pazy":
-        run_pazy(args.out, progress=not args.no_progress, quick=args.quick)
-    elif args.command == "static":
-        run_static(args)
-    elif args.command == "flutter":
-        run_flutter(args)
-    elif args.command == "gust":
-        run_gust_cli(args)
+    check_out(command, args.out)
+    run = {"pazy": lambda: run_pazy(args.out, progress=not args.no_progress, quick=args.quick),
+           "static": lambda: run_static(args), "flutter": lambda: run_flutter(args),
+           "gust": lambda: run_gust_cli(args)}[args.command]
+    warnings.formatwarning = lambda message, category, *_: f"{command.prog}: {category.__name__}: {message}\n"
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
+    try:
+        run()
+    except UsageError as err:
+        command.error(str(err))
+    except Interrupted as err:
+        print(f"{command.prog}: interrupted {err.where}; what was finished is in {args.out}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print(f"{command.prog}: interrupted", file=sys.stderr)
+        return 130
+    except (st.ConvergenceError, aerowarp.ConvergenceError) as err:
+        if args.verbose:
+            raise
+        print(f"{command.prog}: {type(err).__name__}: {err}", file=sys.stderr)
+        return 1
+    except (ValueError, TypeError) as err:
+        if args.verbose:
+            raise
+        command.error(str(err))
+    finally:
+        warnings.formatwarning = _formatwarning
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
     return 0
+
+
+_formatwarning = warnings.formatwarning
+
+
+def _terminate(signum, frame):
+    """SIGTERM as Ctrl-C: the running command keeps what it finished."""
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -13,7 +13,8 @@ from ..cases import goland, pazy
 from ..flutter import flutter_sweep, plot_root_locus, plot_vg
 from ..static import static_equilibrium
 from ..timedomain import TimeHistory, gust_response
-from ._args import add_condition_arguments
+from ..exceptions import Interrupted
+from ._args import UsageError, add_condition_arguments, count, finite, non_negative, positive, speed_grid
 from ._output import pyplot, print_gust_summary
 
 
@@ -46,22 +47,30 @@ def run_static(args) -> None:
 
 def run_flutter(args) -> None:
     """``aerowarp flutter``: one wing's flutter sweep, a summary, a CSV and the V-g and root-locus
-    plots."""
+    plots; an interrupted sweep (Ctrl-C, SIGTERM) writes the speeds it finished."""
     start, stop, step = args.speeds
-    if not (0 < start < stop and step > 0):
-        raise SystemExit(f"--speeds: expected 0 < START < STOP and STEP > 0, got {start} {stop} {step}")
-    speeds = np.arange(start, stop + 0.5 * step, step)
+    speeds = speed_grid(start, stop, step)
     wing = _wing_from_args(args)
     kind = "undeformed (straight)" if args.straight else "deformed"
-    print(f"{wing.name}: flutter sweep {start:g}-{stop:g} m/s in {step:g} m/s steps, rho {args.density:g} "
-          f"kg/m^3, root pitch {args.alpha:g} deg, {kind} wing, {args.n_modes} modes, "
-          f"M={args.n_chord} N={args.n_span}")
+    print(f"{wing.name}: flutter sweep {speeds[0]:g}-{speeds[-1]:g} m/s in {step:g} m/s steps "
+          f"({speeds.size} speeds), rho {args.density:g} kg/m^3, root pitch {args.alpha:g} deg, {kind} "
+          f"wing, {args.n_modes} modes, M={args.n_chord} N={args.n_span}")
     t0 = time.perf_counter()
-    res = flutter_sweep(wing, speeds, density=args.density, alpha_deg=args.alpha,
-                        deformed=not args.straight, n_modes=args.n_modes, progress=not args.no_progress,
-                        gravity=args.gravity, damping_ratio=args.damping, device=args.device)
+    try:
+        res = flutter_sweep(wing, speeds, density=args.density, alpha_deg=args.alpha,
+                            deformed=not args.straight, n_modes=args.n_modes, progress=not args.no_progress,
+                            gravity=args.gravity, damping_ratio=args.damping, device=args.device)
+    except Interrupted as err:
+        if err.partial is not None:
+            _write_flutter(err.partial, args, wing, kind, note=f"the sweep was interrupted {err.where}")
+        raise
     print(f"  {res.summary()}  ({time.perf_counter() - t0:.1f} s)")
-    args.out.mkdir(parents=True, exist_ok=True)
+    _write_flutter(res, args, wing, kind)
+
+
+def _write_flutter(res, args, wing, kind: str, note: str | None = None) -> None:
+    """The CSV of damping and frequency per mode, and the V-g and root-locus plots; with a note
+    (a partial sweep), ``flutter_INCOMPLETE.txt`` beside them says what the files hold."""
     path = args.out / "flutter_modes.csv"
     with open(path, "w", newline="") as fh:
         writer = csv.writer(fh)
@@ -70,16 +79,22 @@ def run_flutter(args) -> None:
                          *[f"frequency_Hz_{j}" for j in range(n)]])
         for v, tip, g, f in zip(res.velocities, res.tip_deflection, res.damping, res.frequency_hz):
             writer.writerow([f"{v:g}", f"{tip:.6g}", *[f"{x:.6g}" for x in g], *[f"{x:.6g}" for x in f]])
+    incomplete = args.out / "flutter_INCOMPLETE.txt"
+    if note:
+        incomplete.write_text(f"{note}: flutter_modes.csv and the plots hold the {res.velocities.size} "
+                              f"speeds finished before it ({res.velocities[0]:g}-{res.velocities[-1]:g} m/s).\n")
+    elif incomplete.exists():
+        incomplete.unlink()
     plt = pyplot()
     axes = plot_vg(res, max_frequency_hz=args.max_frequency)
-    axes[0].set_title(f"{wing.name}, {args.alpha:g} deg, {kind}")
+    axes[0].set_title(f"{wing.name}, {args.alpha:g} deg, {kind}" + (" (partial)" if note else ""))
     axes[0].figure.savefig(args.out / "flutter_vg.png", dpi=120)
     plt.close(axes[0].figure)
     ax = plot_root_locus(res, max_frequency_hz=args.max_frequency)
     ax.figure.savefig(args.out / "flutter_root_locus.png", dpi=120)
     plt.close(ax.figure)
     print(f"  damping and frequency per mode: {path.resolve()}; plots flutter_vg.png, "
-          "flutter_root_locus.png")
+          "flutter_root_locus.png" + (f" ({note})" if note else ""))
 
 
 _GUSTS = ("1-cos", "sharp", "harmonic", "turbulence")
@@ -89,20 +104,22 @@ def add_gust_arguments(parser) -> None:
     """Arguments of ``aerowarp gust`` on an argparse (sub)parser."""
     add_condition_arguments(parser, n_chord=8, n_span=30)
     parser.add_argument("--gust", choices=_GUSTS, default="1-cos", help="gust shape")
-    parser.add_argument("--gust-length", type=float, default=10.0,
+    parser.add_argument("--gust-length", type=positive, default=10.0,
                         help="1-cos length, harmonic wavelength or turbulence length scale, chords")
-    parser.add_argument("--gust-amplitude", type=float, default=0.01,
+    parser.add_argument("--gust-amplitude", type=finite, default=0.01,
                         help="peak (or rms for turbulence) gust speed, fraction of the free stream")
     parser.add_argument("--seed", type=int, default=0, help="turbulence seed")
-    parser.add_argument("--duration", type=float, required=True, help="simulated time, s")
-    parser.add_argument("--dt", type=float, default=None, help="time step, s (default: a panel per step)")
+    parser.add_argument("--duration", type=positive, required=True, help="simulated time, s")
+    parser.add_argument("--dt", type=positive, default=None, help="time step, s (default: a panel per step)")
+    parser.add_argument("--max-steps", type=count, default=20000,
+                        help="refuse a run of more time steps than this (default 20000)")
     parser.add_argument("--coupling", choices=["strong", "loose"], default="strong")
     parser.add_argument("--free-wake", action="store_true", help="free wake (wake-on-wake induction)")
-    parser.add_argument("--wake-chords", type=float, default=10.0, help="wake length, chords")
-    parser.add_argument("--far-wake", type=float, default=None, metavar="RATIO",
+    parser.add_argument("--wake-chords", type=positive, default=10.0, help="wake length, chords")
+    parser.add_argument("--far-wake", type=positive, default=None, metavar="RATIO",
                         help="agglomerate the far wake seen by the wing: blocks up to RATIO times "
                              "their distance from the trailing edge (e.g. 0.25; default exact)")
-    parser.add_argument("--rho-inf", type=float, default=0.9, help="generalised-alpha spectral radius")
+    parser.add_argument("--rho-inf", type=non_negative, default=0.9, help="generalised-alpha spectral radius")
     parser.add_argument("--gif", action="store_true", help="also write frames and a GIF of the shapes")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -124,25 +141,57 @@ def _gust_from_args(args, chord: float, elastic_axis: float, duration: float, dt
 
 def run_gust_cli(args) -> TimeHistory:
     """``aerowarp gust``: one wing and gust from the parsed arguments of :func:`add_gust_arguments`;
-    prints the table, writes ``gust_response.png`` (and frames / a GIF with ``--gif``)."""
-    plt = pyplot()
+    prints the table, writes ``gust_response.csv`` and ``gust_response.png`` (and frames / a GIF
+    with ``--gif``); an interrupted run (Ctrl-C, SIGTERM) writes the steps it finished."""
     wing = _wing_from_args(args)
     chord = float(np.mean(wing.chord))
     dt = args.dt or chord / (wing.n_chord * args.velocity)
+    n_steps = int(np.ceil(args.duration / dt - 1e-9))
+    if n_steps > args.max_steps:
+        raise UsageError(f"argument --max-steps: --duration {args.duration:g} s in steps of {dt:.3g} s is "
+                         f"{n_steps} steps, more than --max-steps {args.max_steps}")
     gust = _gust_from_args(args, chord, wing.elastic_axis, args.duration, dt)
-    hist = gust_response(wing, args.velocity, args.density, args.alpha, gust, args.duration, dt=args.dt,
-                         device=args.device, coupling=args.coupling, free_wake=args.free_wake,
-                         rho_inf=args.rho_inf, gravity=args.gravity, progress=not args.no_progress,
-                         far_wake=args.far_wake)
+    try:
+        hist = gust_response(wing, args.velocity, args.density, args.alpha, gust, args.duration,
+                             dt=args.dt, device=args.device, coupling=args.coupling,
+                             free_wake=args.free_wake, rho_inf=args.rho_inf, gravity=args.gravity,
+                             progress=not args.no_progress, far_wake=args.far_wake,
+                             max_steps=args.max_steps)
+    except Interrupted as err:
+        if err.partial is not None:
+            _write_gust(err.partial, args, note=f"the run was interrupted {err.where}")
+        raise
     print_gust_summary(hist, f"{wing.name}: {args.velocity:g} m/s, {args.alpha:g} deg, {args.gust} gust")
-    args.out.mkdir(parents=True, exist_ok=True)
-    fig = hist.plot()
-    path = args.out / "gust_response.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    print(f"plot: {path.resolve()}")
+    _write_gust(hist, args)
     if args.gif:
         every = max(1, hist.time.size // 60)
         hist.frames(args.out / "gust_frames", scale=10.0, gif="gust.gif", every=every)
         print(f"frames and GIF: {(args.out / 'gust_frames').resolve()}")
     return hist
+
+
+def _write_gust(hist: TimeHistory, args, note: str | None = None) -> None:
+    """The histories as ``gust_response.csv`` and the plot; with a note (a partial run),
+    ``gust_INCOMPLETE.txt`` beside them says what the files hold."""
+    path = args.out / "gust_response.csv"
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["time_s", "tip_x_m", "tip_y_m", "tip_z_m", "lift_N", "root_Fx_N", "root_Fy_N",
+                         "root_Fz_N", "root_Mx_Nm", "root_My_Nm", "root_Mz_Nm", "passes"])
+        for row in zip(hist.time, hist.tip_displacement, hist.lift, hist.root_force, hist.root_moment,
+                       hist.subiterations):
+            t, tip, lift, rf, rm, passes = row
+            writer.writerow([f"{t:.9g}", *[f"{x:.9g}" for x in tip], f"{lift:.9g}", *[f"{x:.9g}" for x in rf],
+                             *[f"{x:.9g}" for x in rm], int(passes)])
+    incomplete = args.out / "gust_INCOMPLETE.txt"
+    if note:
+        incomplete.write_text(f"{note}: gust_response.csv and the plot hold the run up to "
+                              f"t = {hist.time[-1]:.6g} s ({hist.time.size - 1} output steps).\n")
+    elif incomplete.exists():
+        incomplete.unlink()
+    plt = pyplot()
+    fig = hist.plot()
+    png = args.out / "gust_response.png"
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+    print(f"data: {path.resolve()}; plot: {png.resolve()}" + (f" ({note})" if note else ""))
