@@ -8,6 +8,14 @@ __all__ = ["ConvergenceError", "SymmetryPlaneError"]
 class ConvergenceError(RuntimeError):
     """An iterative solve did not converge.
 
+    Parameters
+    ----------
+    message : str
+        What did not converge, and where.
+    history : list of float or None
+        The residual (or change) norms of the iterations tried, in order; the last eight are
+        appended to the message.
+
     Attributes
     ----------
     history : list of float

@@ -32,11 +32,10 @@ import pytest
 PACKAGES = ("structures", "aerowarp", "stability", "stability.cases")
 _OURS = {"structures", "aerowarp", "stability"}
 
-# Parameters of aerowarp and stability that are not documented yet: to document (in those
-# packages), then remove here. structures has none.
+# Parameters of aerowarp that are not documented yet: to document, then remove here.
+# structures and stability have none.
 KNOWN_GAPS: set[str] = {
     # aerowarp: to document
-    "aerowarp.ConvergenceError.__init__:message", "aerowarp.ConvergenceError.__init__:history",
     "aerowarp.FrozenTurbulence.__init__:x0", "aerowarp.FrozenTurbulence.__init__:direction",
     "aerowarp.FrozenTurbulence.profile:s", "aerowarp.FrozenTurbulence.profile:speed",
     "aerowarp.Gust.profile:s", "aerowarp.Gust.profile:speed",
