@@ -6,7 +6,7 @@ Stands alone: it never imports ``aerowarp`` or ``stability``.
 from .assembly import Assembled, Assembler, assembler
 from .beam import Beam, shape_functions
 from .dynamic import GeneralizedAlpha, mechanical_energy
-from .exceptions import ConvergenceError, EvaluationError, ShapeError, SingularMatrixError
+from .exceptions import ConvergenceError, EvaluationError, LargeStrainWarning, ShapeError, SingularMatrixError
 from .kinematics import rotated_jacobian, rotated_work_hessian, rotation_derivative
 from .loads import Loads
 from .modal import Modes, classify, eigenmodes, linear_matrices, mac, modes, track
@@ -15,11 +15,13 @@ from .sections import LumpedMass, section_mass, section_stiffness
 from .state import BeamState
 from .pazy import pazy_beam
 from .static import solve_static
+from .strains import STRAIN_LIMIT, check_strains, section_strains
 
 __all__ = [
     "Assembled", "Assembler", "assembler",
     "Beam", "BeamState", "GeneralizedAlpha", "mechanical_energy", "Loads", "LumpedMass",
-    "ConvergenceError", "EvaluationError", "ShapeError", "SingularMatrixError",
+    "ConvergenceError", "EvaluationError", "LargeStrainWarning", "ShapeError", "SingularMatrixError",
+    "STRAIN_LIMIT", "check_strains", "section_strains",
     "Modes", "classify", "eigenmodes", "linear_matrices", "mac", "modes", "track", "pazy_beam",
     "section_mass", "section_stiffness", "solve_static", "shape_functions",
     "skew", "crv_to_matrix", "matrix_to_crv", "crv_rescale", "crv_compose",

@@ -24,6 +24,7 @@ from ._jit import compiled
 from .beam import Beam
 from .exceptions import EvaluationError, ShapeError
 from .loads import Loads
+from .strains import element_turns
 
 __all__ = ["Assembler", "assembler", "Assembled"]
 
@@ -245,18 +246,7 @@ class Assembler:
         (n_elements, element_nodes) ndarray
             Zero at each element's first node.
         """
-        psi = q.reshape(-1, 6)[:, 3:][self.beam.elements]  # (n_el, k, 3)
-        if np.abs(psi).max(initial=0.0) < np.pi / (2 * np.sqrt(3)):
-            # every |psi| < pi / 2: no added turn brings a node nearer to another
-            return np.zeros(psi.shape[:2])
-        norm = np.linalg.norm(psi, axis=2, keepdims=True)
-        unit = np.divide(psi, norm, out=np.zeros_like(psi), where=norm > 1e-12)
-        candidates = psi[None] + np.array([-1.0, 0.0, 1.0])[:, None, None, None] * 2 * np.pi * unit[None]
-        dist = np.linalg.norm(candidates - psi[None, :, :1, :], axis=3)
-        wrap = np.argmin(dist, axis=0) - 1.0
-        wrap[:, 0] = 0.0
-        wrap[norm[..., 0] <= 1e-12] = 0.0
-        return wrap
+        return element_turns(q.reshape(-1, 6)[:, 3:][self.beam.elements])
 
     def _check(self, **vectors) -> None:
         n = self.beam.n_dof

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .rotation import crv_to_matrix, matrix_to_crv
-from ._validate import as_array, check_finite, check_symmetric
+from ._validate import as_array, check_finite, check_number, check_symmetric
 from .exceptions import ShapeError
 from .sections import LumpedMass, section_mass, section_stiffness
 
@@ -58,6 +58,34 @@ def _as_section_stack(value, n_elements: int, name: str) -> np.ndarray:
     check_finite(arr, name)
     check_symmetric(arr, name)
     return arr
+
+
+def _mass_defect(mass: np.ndarray) -> str:
+    """Which physical condition a sectional mass matrix (6, 6) that is not positive
+    semi-definite fails, in words."""
+    m = mass[0, 0]
+    tol = 1e-10 * max(1.0, np.abs(mass).max())
+    if np.linalg.eigvalsh(mass[:3, :3]).min() < -tol:
+        return f"its mass per unit length (translational block, diagonal {np.diag(mass[:3, :3])} kg/m) is negative"
+    rot = mass[3:, 3:]
+    if m <= tol:
+        if np.abs(mass[:3, 3:]).max() > tol:
+            return "it has a centre-of-mass offset (first moments) but no mass per unit length"
+        return f"its rotary inertia block (kg m) has a negative eigenvalue, {np.linalg.eigvalsh(rot).min():.3g}"
+    # inertia about the centre of mass: the parallel-axis terms of the offset taken away
+    about_cg = rot - mass[3:, :3] @ mass[:3, 3:] / m
+    first = mass[3:, :3]                                  # m skew(offset), B frame
+    offset = 0.5 * np.array([first[0, 2] - first[2, 0], first[1, 0] - first[0, 1]]) / m   # along e2, e3
+    names = ("e1 (torsional)", "e2 (flap)", "e3 (edgewise)")
+    worst = int(np.argmin(np.diag(about_cg)))
+    if about_cg[worst, worst] < -tol:
+        return (f"the inertia about {names[worst]} through the reference line, {rot[worst, worst]:.4g} kg m, "
+                f"is less than the parallel-axis term of the centre-of-mass offset, "
+                f"{rot[worst, worst] - about_cg[worst, worst]:.4g} kg m (mass per length {m:.4g} kg/m, "
+                f"offset {offset[0]:.4g}, {offset[1]:.4g} m): the inertia about the centre of mass would be negative")
+    return (f"the inertia about the centre of mass (the inertia about the reference line less the "
+            f"parallel-axis terms of the offset) has a negative eigenvalue, "
+            f"{np.linalg.eigvalsh(about_cg).min():.3g} kg m (products of inertia too large)")
 
 
 @dataclass(frozen=True)
@@ -125,7 +153,7 @@ class Beam:
             if np.linalg.eigvalsh(stiffness[e]).min() <= 0:
                 raise ValueError(f"Beam.stiffness of element {e} is not positive definite")
             if np.linalg.eigvalsh(mass[e]).min() < -1e-10 * max(1.0, np.abs(mass[e]).max()):
-                raise ValueError(f"Beam.mass of element {e} is not positive semi-definite")
+                raise ValueError(f"Beam.mass of element {e} is not positive semi-definite: {_mass_defect(mass[e])}")
         lumped = tuple(self.lumped_masses)
         for lm in lumped:
             if not isinstance(lm, LumpedMass):
@@ -233,7 +261,8 @@ class Beam:
         mass_per_length : float
             kg/m.
         torsional_inertia : float
-            Mass moment of inertia per unit length about the reference line, kg m.
+            Mass moment of inertia per unit length about the reference line, kg m; at least
+            ``mass_per_length * (cg[0]**2 + cg[1]**2)``, its parallel-axis part.
         bending_inertia : (2,) tuple of float
             (about e2, about e3), kg m: rotary inertia per unit length of the section about its
             centre of mass (the offset's parallel-axis terms are added).
@@ -251,6 +280,23 @@ class Beam:
             raise ValueError(f"length must be positive and finite, got {length}")
         if int(n_elements) != n_elements or n_elements < 1:
             raise ValueError(f"n_elements must be a positive integer, got {n_elements}")
+        if element_nodes not in (2, 3):
+            raise ValueError(f"element_nodes must be 2 or 3, got {element_nodes!r}")
+        for name, value in (("EA", EA), ("GA", GA), ("GJ", GJ), ("EI_flap", EI_flap), ("EI_edge", EI_edge)):
+            check_number(value, name)
+        check_number(mass_per_length, "mass_per_length", strict=False)
+        check_number(torsional_inertia, "torsional_inertia", strict=False)
+        bending_inertia = as_array(bending_inertia, (2,), "bending_inertia")
+        if np.any(bending_inertia < 0):
+            raise ValueError(f"bending_inertia must be >= 0, got {tuple(bending_inertia)}")
+        cg = as_array(cg, (2,), "cg")
+        parallel_axis = mass_per_length * float(cg @ cg)
+        if parallel_axis - torsional_inertia > 1e-10 * max(1.0, mass_per_length, parallel_axis):
+            raise ValueError(
+                f"torsional_inertia = {torsional_inertia:g} kg m is about the reference line, so it must be at "
+                f"least mass_per_length * |cg|^2 = {mass_per_length:g} * {float(cg @ cg):g} = {parallel_axis:g} kg m "
+                f"(the parallel-axis term of cg = {tuple(cg.tolist())} m): the inertia about the centre of mass "
+                f"would be negative")
         n_points = n_elements * (element_nodes - 1) + 1
         y = np.linspace(0.0, length, n_points)
         nodes = np.column_stack([np.zeros_like(y), y, np.zeros_like(y)])

@@ -24,7 +24,8 @@ import scipy.sparse.linalg as spla
 
 from .assembly import assembler
 from .beam import Beam
-from .exceptions import ConvergenceError, SingularMatrixError
+from ._validate import check_count, check_number
+from .exceptions import ConvergenceError, ShapeError, SingularMatrixError
 from .loads import Loads
 from .state import BeamState
 
@@ -94,8 +95,9 @@ class GeneralizedAlpha:
     dt : time step, s.
     rho_inf : spectral radius at infinite frequency, in [0, 1]; 1 adds no numerical damping.
     rtol : Newton tolerance on the residual, relative to the larger of the applied loads and the
-        inertia forces (N), plus a round-off floor of 1e-14 times the largest axial/shear stiffness.
-    max_iter : Newton iterations per step.
+        inertia forces (N), plus a round-off floor of 1e-14 times the largest axial/shear
+        stiffness; positive.
+    max_iter : Newton iterations per step, a positive integer.
     damping : optional (n_free, n_free) structural damping matrix (N s/m), added as ``D qd``.
     tangent_refresh : in [0, 1): the contraction of the residual per update that keeps the
         iteration matrix (see above); 0 builds it at every iterate (Newton's method).
@@ -110,12 +112,19 @@ class GeneralizedAlpha:
     tangent_refresh: float = 0.1
 
     def __post_init__(self):
-        if not (np.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"dt must be positive, got {self.dt}")
-        if not 0.0 <= self.rho_inf <= 1.0:
-            raise ValueError(f"rho_inf must be in [0, 1], got {self.rho_inf}")
-        if not 0.0 <= self.tangent_refresh < 1.0:
+        if not isinstance(self.beam, Beam):
+            raise TypeError(f"beam must be a structures.Beam, got {type(self.beam).__name__}")
+        check_number(self.dt, "dt")
+        check_number(self.rho_inf, "rho_inf", strict=False, maximum=1.0)
+        check_number(self.rtol, "rtol")
+        check_count(self.max_iter, "max_iter")
+        check_number(self.tangent_refresh, "tangent_refresh", strict=False)
+        if not self.tangent_refresh < 1.0:
             raise ValueError(f"tangent_refresh must be in [0, 1), got {self.tangent_refresh}")
+        if self.damping is not None:
+            n = self.beam.free_dofs.size
+            if np.shape(self.damping) != (n, n):
+                raise ShapeError(f"damping must have shape ({n}, {n}) (the free dofs), got {np.shape(self.damping)}")
         object.__setattr__(self, "_memory", _TangentMemory())
 
     @property

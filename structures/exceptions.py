@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ConvergenceError", "EvaluationError", "ShapeError", "SingularMatrixError"]
+__all__ = ["ConvergenceError", "EvaluationError", "LargeStrainWarning", "ShapeError", "SingularMatrixError"]
 
 
 class ShapeError(ValueError):
@@ -48,3 +48,9 @@ class SingularMatrixError(ConvergenceError, np.linalg.LinAlgError):
 
 class EvaluationError(RuntimeError):
     """A compiled CasADi function of the beam equations returned an error code."""
+
+
+class LargeStrainWarning(UserWarning):
+    """A solved state has axial or shear strains beyond ``structures.strains.STRAIN_LIMIT``:
+    past the small-strain range of the linear-elastic sectional law, so the answer (however well
+    converged) does not describe a real beam."""

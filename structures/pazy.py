@@ -20,6 +20,7 @@ from importlib import resources
 
 import numpy as np
 
+from ._validate import check_bool, check_count, check_number
 from .beam import Beam
 from .sections import LumpedMass
 
@@ -75,18 +76,32 @@ def pazy_beam(
 
     Parameters
     ----------
-    skin : the skin-on (True) or skin-off (False) distributions.
-    tip_mass : add the 10 g trailing-edge tip mass (point mass, no inertia).
-    refinement : elements per data segment (the data has 15 segments of constant stiffness).
-    element_nodes : 2 or 3 nodes per element.
-    shear_stiffness : N, both transverse shears; the data has none (shear-rigid section).
+    skin : bool
+        The skin-on (True) or skin-off (False) distributions.
+    tip_mass : bool
+        Add the 10 g trailing-edge tip mass (point mass, no inertia).
+    refinement : int
+        Elements per data segment (the data has 15 segments of constant stiffness), >= 1.
+    element_nodes : int
+        2 or 3 nodes per element.
+    shear_stiffness : float
+        N, both transverse shears, positive; the data has none (shear-rigid section).
+
+    Returns
+    -------
+    Beam
     """
+    check_bool(skin, "skin")
+    check_bool(tip_mass, "tip_mass")
+    refinement = check_count(refinement, "refinement")
+    if isinstance(element_nodes, (bool, np.bool_)) or element_nodes not in (2, 3):
+        raise ValueError(f"element_nodes must be 2 or 3, got {element_nodes!r}")
+    element_nodes = int(element_nodes)
+    check_number(shear_stiffness, "shear_stiffness")
     tag = "on" if skin else "off"
     keypoints = _table("keypoints.csv")[:, 1:]
     stiffness = _table(f"stiffness_skin_{tag}.csv")
     inertia = _table(f"inertia_skin_{tag}.csv")
-    if int(refinement) != refinement or refinement < 1:
-        raise ValueError(f"refinement must be a positive integer, got {refinement}")
     per_segment = refinement * (element_nodes - 1)
     nodes, stacks = [keypoints[:1]], []
     for seg in range(keypoints.shape[0] - 1):

@@ -12,12 +12,13 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from .rotation import crv_rescale
-from ._validate import as_array
+from ._validate import as_array, check_bool, check_count, check_number
 from .assembly import assembler
 from .beam import Beam
 from .exceptions import ConvergenceError
 from .loads import Loads
 from .state import BeamState
+from .strains import check_strains
 
 __all__ = ["solve_static", "newton"]
 
@@ -135,9 +136,9 @@ def solve_static(
         successful ones grown, so this only sets the first step.
     rtol, atol : residual tolerance ``atol + rtol * |applied forces|`` (infinity norm, N / N m),
         plus a round-off floor of 1e-13 times the largest axial/shear stiffness; the last Newton
-        step must also be below 1e-8 times the beam's size (m, rad).
-    max_iter : Newton iterations per load increment.
-    min_step : smallest load-factor increment before giving up.
+        step must also be below 1e-8 times the beam's size (m, rad). ``rtol > 0``, ``atol >= 0``.
+    max_iter : Newton iterations per load increment, a positive integer.
+    min_step : smallest load-factor increment before giving up, in (0, 1].
 
     Returns
     -------
@@ -148,7 +149,27 @@ def solve_static(
     ------
     ConvergenceError
         If a load increment below ``min_step`` still fails; carries the residual history.
+    ValueError, TypeError
+        For an argument out of its range or of the wrong kind, naming it, before any work.
+
+    Warns
+    -----
+    LargeStrainWarning
+        If an axial or shear strain of the equilibrium exceeds
+        ``structures.strains.STRAIN_LIMIT`` (the linear-elastic section law is a small-strain
+        law; curvature and twist are not limited).
     """
+    if not isinstance(beam, Beam):
+        raise TypeError(f"beam must be a structures.Beam, got {type(beam).__name__}")
+    if loads is not None and not isinstance(loads, Loads):
+        raise TypeError(f"loads must be a structures.Loads, got {type(loads).__name__}")
+    if initial is not None and not isinstance(initial, BeamState):
+        raise TypeError(f"initial must be a structures.BeamState, got {type(initial).__name__}")
+    follower = check_bool(follower, "follower")
+    check_number(rtol, "rtol")
+    check_number(atol, "atol", strict=False)
+    max_iter = check_count(max_iter, "max_iter")
+    check_number(min_step, "min_step", maximum=1.0)
     total = loads if loads is not None else Loads()
     if tip_force is not None or tip_moment is not None:
         tip = Loads.at_node(beam, beam.tip_node,
@@ -158,8 +179,7 @@ def solve_static(
         total = total + tip
     if gravity is not None:
         total = total + Loads(gravity=as_array(gravity, (3,), "gravity"))
-    if int(n_load_steps) != n_load_steps or n_load_steps < 1:
-        raise ValueError(f"n_load_steps must be a positive integer, got {n_load_steps}")
+    n_load_steps = check_count(n_load_steps, "n_load_steps")
 
     if initial is not None and initial.beam is not beam and initial.beam.n_dof != beam.n_dof:
         raise ValueError(f"initial state belongs to another beam ({initial.beam.n_dof} dofs, "
@@ -193,6 +213,7 @@ def solve_static(
                 raise ConvergenceError(
                     f"static solve failed at load factor {lam:.4g} (increment below {min_step})", history
                 )
+    check_strains(beam, q, "static solve")
     return BeamState(beam, q, loads=total, residual_history=tuple(history))
 
 

@@ -314,9 +314,9 @@ def test_bad_beam_geometry_is_rejected():
         st.Beam.uniform(length=np.nan, n_elements=2, EA=1, GA=1, GJ=1, EI_flap=1, EI_edge=1)
     with pytest.raises(ValueError, match="n_elements must be a positive integer"):
         st.Beam.uniform(length=1.0, n_elements=0, EA=1, GA=1, GJ=1, EI_flap=1, EI_edge=1)
-    with pytest.raises(ValueError, match="Beam.stiffness contains NaN or inf"):
+    with pytest.raises(ValueError, match="EI_flap must be positive and finite, got nan"):
         st.Beam.uniform(length=1.0, n_elements=2, EA=1, GA=1, GJ=1, EI_flap=np.nan, EI_edge=1)
-    with pytest.raises(ValueError, match="stiffness of element 0 is not positive definite"):
+    with pytest.raises(ValueError, match="EA must be positive and finite, got -1"):
         st.Beam.uniform(length=1.0, n_elements=2, EA=-1, GA=1, GJ=1, EI_flap=1, EI_edge=1)
     with pytest.raises(ValueError, match="element_nodes must be 2 or 3, got 4"):
         st.Beam.from_nodes(_NODES, _K, _M, element_nodes=4)
