@@ -30,7 +30,6 @@ from . import kernels
 
 _pool: ThreadPoolExecutor | None = None
 _pool_lock = threading.Lock()
-_warmed: set = set()
 
 
 def cpu_threads() -> int:
@@ -109,8 +108,8 @@ def launch_split(kernel, dim, inputs: list, outputs: list, split: set, device: s
     min_rows : smallest chunk worth a thread.
 
     On a GPU, with one thread, or with fewer rows than ``2 min_rows``, this is one launch.
-    The first launch of a kernel on the CPU runs its chunks one after the other (Warp loads
-    the kernel's module then, which is not safe from several threads at once).
+    The kernel's module is loaded in the calling thread before the chunks run (Warp's loading
+    is not safe from several threads at once).
     """
     dims = (dim,) if isinstance(dim, int) else tuple(dim)
     n_rows = int(dims[0])
@@ -128,12 +127,9 @@ def launch_split(kernel, dim, inputs: list, outputs: list, split: set, device: s
         wp.launch(kernel, dim=(hi - lo,) + dims[1:] if len(dims) > 1 else hi - lo,
                   inputs=args[:n_in], outputs=args[n_in:], device=device)
 
-    key = (id(kernel), str(device))
-    if key not in _warmed:
-        for k in range(threads):
-            run(k)
-        _warmed.add(key)
-        return
+    # Warp loads (and may compile) a kernel's module at its first launch, which is not safe from
+    # several threads at once: load it here first (a look-up once it is loaded)
+    kernel.module.load(wp.get_device(device))
     for future in [_executor(threads).submit(run, k) for k in range(threads)]:
         future.result()
 

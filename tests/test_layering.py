@@ -29,7 +29,6 @@ STANDALONE = {"structures": {"aerowarp", "stability"}, "aerowarp": {"structures"
 # of private names in stability/mapping.py and stability/timedomain.py and the module-level
 # _MODELS of stability/static.py are gone already.
 BEING_REMOVED: set[str] = {
-    "cache:aerowarp/_device.py",  # _warmed: the CPU kernels warmed up, keyed by id(kernel)
 }
 
 
