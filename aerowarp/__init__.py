@@ -10,10 +10,11 @@ from .gusts import (FrozenTurbulence, Gust, HarmonicGust, OneMinusCosineGust, Sh
 from .lattice import Lattice, collocation_vertex_map, ring_vertex_map
 from .linear import LinearSystem, LinearUVLM
 from .normalwash import NormalwashDerivatives, normalwash_derivatives
-from .steady import SteadyCache, SteadySolution, free_stream, solve_steady
+from .steady import MAX_INCIDENCE_DEG, SteadyCache, SteadySolution, free_stream, solve_steady
 from .unsteady import UnsteadyFlow, UnsteadyForces, UnsteadySnapshot, UnsteadyState, step
 
 __all__ = [
+    "MAX_INCIDENCE_DEG",
     "ConvergenceError",
     "FrozenTurbulence",
     "Gust",

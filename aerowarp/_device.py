@@ -68,6 +68,11 @@ def blas_threads(device: str):
     steps with aerowarp CPU kernels may use it too, and a loop of many short calls (a stepper's
     steps) may hold it once around the loop: a context nested in one with the same limit changes
     nothing. Does nothing with ``AEROWARP_BLAS_THREADS=0``.
+
+    Parameters
+    ----------
+    device : str
+        The Warp device the work inside runs on ("cpu", "cuda:0"): it sets the default limit.
     """
     cuda = str(device).startswith("cuda")
     limit = _positive_env("AEROWARP_BLAS_THREADS", min(8, max(1, cpu_threads() // 2)) if cuda else 1, 0)

@@ -246,6 +246,21 @@ class LinearSystem:
     with ``x~ = x - Bn u`` it becomes the standard form with ``B = A Bn`` and
     ``D = C Bn + Dn`` (``B_natural`` and ``D_natural`` keep ``Bn`` and ``Dn``).
 
+    Parameters
+    ----------
+    A : StateOperator
+        Structured state matrix (n_states, n_states): the bound circulation, the wake
+        circulation and its shift (dimensionless per step).
+    B_natural : ndarray, shape (n_states, p)
+        Natural-form input matrix ``Bn`` (the input at the new step); its units are those of
+        the states per unit of each input (the inputs as projected, e.g. modal coordinates).
+    C : ndarray, shape (q, n_states)
+        Output matrix (outputs, e.g. generalised forces, per unit of each state).
+    D_natural : ndarray, shape (q, p)
+        Natural-form feedthrough ``Dn``.
+    dt : float
+        Time step (s), positive.
+
     Attributes
     ----------
     A : StateOperator
@@ -290,7 +305,20 @@ class LinearSystem:
         return self.C.shape[0]
 
     def solve_shifted(self, z, rhs) -> np.ndarray:
-        """``(z I - A)^{-1} rhs``, see :meth:`StateOperator.solve_shifted`."""
+        """``(z I - A)^{-1} rhs``, see :meth:`StateOperator.solve_shifted`.
+
+        Parameters
+        ----------
+        z : complex or float
+            Shift, non-zero (a point of the z-plane, dimensionless; ``exp(i omega dt)`` for a
+            frequency omega in rad/s).
+        rhs : ndarray, shape (n_states,) or (n_states, m)
+            Right-hand side(s), in the units of the states.
+
+        Returns
+        -------
+        ndarray, the shape of ``rhs``, complex if ``z`` or ``rhs`` is.
+        """
         return self.A.solve_shifted(z, rhs)
 
     def frequency_response(self, z) -> np.ndarray:
@@ -298,6 +326,15 @@ class LinearSystem:
 
         For a frequency omega (rad/s) pass ``z = exp(1j * omega * dt)``; ``z = 1`` is the
         steady gain.
+
+        Parameters
+        ----------
+        z : complex or float
+            Point of the z-plane (dimensionless), non-zero.
+
+        Returns
+        -------
+        ndarray, shape (q, p), complex
         """
         x = self.solve_shifted(z, self.B)
         return self.C @ x + self.D

@@ -17,6 +17,20 @@ __all__ = ["Gust", "OneMinusCosineGust", "SharpEdgedGust", "HarmonicGust", "Froz
            "von_karman_turbulence", "von_karman_psd"]
 
 
+def _real(value, name: str, positive: bool = False, nonnegative: bool = False) -> float:
+    """``value`` checked: a finite real number (positive, or >= 0, where asked), else an error
+    naming ``name``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number, got {value!r}")
+    if not np.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}")
+    if positive and not value > 0.0:
+        raise ValueError(f"{name} must be positive, got {value}")
+    if nonnegative and not value >= 0.0:
+        raise ValueError(f"{name} must be >= 0, got {value}")
+    return value
+
+
 def _unit_direction(direction) -> np.ndarray:
     d = np.asarray(direction, dtype=np.float64)
     if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0.0:
@@ -40,10 +54,25 @@ class Gust:
     direction: tuple = (0.0, 0.0, 1.0)
 
     def __post_init__(self):
+        _real(self.x0, f"{type(self).__name__}.x0")
         object.__setattr__(self, "direction", tuple(_unit_direction(self.direction)))
 
     def profile(self, s: np.ndarray, speed: float) -> np.ndarray:
-        """Gust speed (m/s) at distances ``s`` (m) behind the front."""
+        """Gust speed (m/s) at distances ``s`` (m) behind the front.
+
+        Parameters
+        ----------
+        s : ndarray, shape (n,)
+            Distance (m) the gust front has travelled past each point's x coordinate,
+            ``U t - (x - x0)``; negative ahead of the front.
+        speed : float
+            Free-stream speed U (m/s) the gust is convected with.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Gust speed (m/s) along ``direction``.
+        """
         raise NotImplementedError
 
     def velocity(self, points, time: float, speed: float) -> np.ndarray:
@@ -77,9 +106,13 @@ class OneMinusCosineGust(Gust):
     Parameters
     ----------
     length : float
-        Gust length (m), twice the gradient distance H.
+        Gust length (m), twice the gradient distance H; positive.
     amplitude : float
-        Peak gust speed (m/s).
+        Peak gust speed (m/s), finite.
+    x0 : float
+        x (m, G frame) of the gust front at t = 0, finite.
+    direction : array_like, shape (3,)
+        Direction of the gust velocity (G frame), finite and non-zero; normalised.
     """
 
     length: float = 1.0
@@ -87,8 +120,8 @@ class OneMinusCosineGust(Gust):
 
     def __post_init__(self):
         super().__post_init__()
-        if not self.length > 0.0:
-            raise ValueError(f"length must be positive, got {self.length}")
+        _real(self.length, f"{type(self).__name__}.length", positive=True)
+        _real(self.amplitude, f"{type(self).__name__}.amplitude")
 
     def profile(self, s, speed):
         inside = (s >= 0.0) & (s <= self.length)
@@ -104,9 +137,17 @@ class SharpEdgedGust(Gust):
     ----------
     amplitude : float
         Gust speed (m/s).
+    x0 : float
+        x (m, G frame) of the gust front at t = 0, finite.
+    direction : array_like, shape (3,)
+        Direction of the gust velocity (G frame), finite and non-zero; normalised.
     """
 
     amplitude: float = 1.0
+
+    def __post_init__(self):
+        super().__post_init__()
+        _real(self.amplitude, f"{type(self).__name__}.amplitude")
 
     def profile(self, s, speed):
         return np.where(s >= 0.0, self.amplitude, 0.0)
@@ -124,6 +165,10 @@ class HarmonicGust(Gust):
         Wavelength (m); the reduced frequency is ``k = pi c / wavelength``.
     phase_deg : float
         Phase (deg) at the front position s = 0.
+    x0 : float
+        x (m, G frame) of the gust front at t = 0, finite.
+    direction : array_like, shape (3,)
+        Direction of the gust velocity (G frame), finite and non-zero; normalised.
     """
 
     amplitude: float = 1.0
@@ -132,8 +177,9 @@ class HarmonicGust(Gust):
 
     def __post_init__(self):
         super().__post_init__()
-        if not self.wavelength > 0.0:
-            raise ValueError(f"wavelength must be positive, got {self.wavelength}")
+        _real(self.amplitude, f"{type(self).__name__}.amplitude")
+        _real(self.wavelength, f"{type(self).__name__}.wavelength", positive=True)
+        _real(self.phase_deg, f"{type(self).__name__}.phase_deg")
 
     def profile(self, s, speed):
         return self.amplitude * np.sin(2 * np.pi * s / self.wavelength
@@ -153,6 +199,10 @@ class FrozenTurbulence(Gust):
         Increasing sample times (s) at x0.
     values : ndarray, shape (n,)
         Gust speed (m/s) at those times.
+    x0 : float
+        x (m, G frame) of the gust front at t = 0, finite.
+    direction : array_like, shape (3,)
+        Direction of the gust velocity (G frame), finite and non-zero; normalised.
     """
 
     times: np.ndarray = None
@@ -165,6 +215,8 @@ class FrozenTurbulence(Gust):
         if times.ndim != 1 or times.shape != values.shape or times.size < 2:
             raise ValueError(f"times and values must be 1-D of one length >= 2, got "
                              f"{times.shape} and {values.shape}")
+        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(values))):
+            raise ValueError("times and values must be finite (no NaN or inf)")
         if np.any(np.diff(times) <= 0.0):
             raise ValueError("times must increase strictly")
         object.__setattr__(self, "times", times)
@@ -172,6 +224,10 @@ class FrozenTurbulence(Gust):
 
     def profile(self, s, speed):
         return np.interp(np.asarray(s) / speed, self.times, self.values, left=0.0, right=0.0)
+
+
+for _gust in (OneMinusCosineGust, SharpEdgedGust, HarmonicGust, FrozenTurbulence):
+    _gust.profile.__doc__ = Gust.profile.__doc__
 
 
 #: Gamma(1/3) / (sqrt(pi) Gamma(5/6)) = 1.33955, rounded to 1.339 in MIL-F-8785C.
@@ -184,19 +240,24 @@ def von_karman_psd(omega, sigma: float, length_scale: float, speed: float) -> np
     Parameters
     ----------
     omega : ndarray
-        Circular frequency (rad/s) seen at a fixed point.
+        Circular frequency (rad/s) seen at a fixed point, finite.
     sigma : float
-        RMS gust speed (m/s).
+        RMS gust speed (m/s), >= 0.
     length_scale : float
-        Turbulence length scale L (m).
+        Turbulence length scale L (m), positive.
     speed : float
-        Convection speed U (m/s).
+        Convection speed U (m/s), positive.
 
     Returns
     -------
     ndarray
         PSD (m^2/s^2 per rad/s); its integral over [0, inf) is ``sigma**2``.
     """
+    _real(sigma, "sigma", nonnegative=True)
+    _real(length_scale, "length_scale", positive=True)
+    _real(speed, "speed", positive=True)
+    if not np.all(np.isfinite(np.asarray(omega, dtype=np.float64))):
+        raise ValueError("omega must be finite (no NaN or inf)")
     x = (_VON_KARMAN_A * length_scale * np.asarray(omega) / speed) ** 2
     return sigma ** 2 * length_scale / (np.pi * speed) * (1 + 8.0 / 3.0 * x) / (1 + x) ** (11 / 6)
 
@@ -213,9 +274,9 @@ def von_karman_turbulence(sigma: float, length_scale: float, speed: float, durat
     Parameters
     ----------
     sigma, length_scale, speed : float
-        RMS gust speed (m/s), length scale (m), convection speed (m/s).
+        RMS gust speed (m/s, >= 0), length scale (m, positive), convection speed (m/s, positive).
     duration, dt : float
-        Record length and sampling step (s).
+        Record length and sampling step (s), positive.
     seed : int
         Seed of ``numpy.random.default_rng``: equal seeds give equal records.
     x0 : float
@@ -227,6 +288,11 @@ def von_karman_turbulence(sigma: float, length_scale: float, speed: float, durat
     -------
     FrozenTurbulence
     """
+    for name, value in (("sigma", sigma), ("length_scale", length_scale), ("speed", speed),
+                        ("duration", duration), ("dt", dt)):
+        _real(value, name, positive=name != "sigma", nonnegative=True)
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed must be an integer, got {seed!r}")
     n = int(round(duration / dt))
     if n < 4:
         raise ValueError(f"duration / dt must give at least 4 samples, got {n}")

@@ -148,13 +148,43 @@ def velocity_matrix(points, ring_grids, symmetry: bool = False, core_radius: flo
 
 
 def bound_aic(lattice: Lattice, device: str = "cpu") -> np.ndarray:
-    """Bound-on-bound normal-wash AIC at the collocation points, (n_panels, n_panels) 1/m."""
+    """Bound-on-bound normal-wash AIC at the collocation points, (n_panels, n_panels) 1/m.
+
+    Parameters
+    ----------
+    lattice : Lattice
+        The bound surfaces (their rings, collocation points and normals, G frame).
+    device : str
+        Warp device ("cpu", "cuda:0").
+
+    Returns
+    -------
+    ndarray, shape (n_panels, n_panels)
+        Normal velocity (m/s) at each collocation point per unit circulation (m^2/s) of each
+        ring, flat panel ordering.
+    """
     return normalwash_matrix(lattice.collocation, lattice.normals, lattice.rings,
                              lattice.symmetry, lattice.core_radius, device)
 
 
 def wake_aic(lattice: Lattice, wake: Wake, device: str = "cpu") -> np.ndarray:
-    """Wake-on-bound normal-wash AIC at the collocation points, (n_panels, sum K N) 1/m."""
+    """Wake-on-bound normal-wash AIC at the collocation points, (n_panels, sum K N) 1/m.
+
+    Parameters
+    ----------
+    lattice : Lattice
+        The bound surfaces (collocation points and normals, G frame; symmetry and core).
+    wake : Wake
+        Wake ring vertices (m, G frame), one (K + 1, N + 1, 3) grid per surface.
+    device : str
+        Warp device ("cpu", "cuda:0").
+
+    Returns
+    -------
+    ndarray, shape (n_panels, sum K N)
+        Normal velocity (m/s) at each collocation point per unit circulation (m^2/s) of each
+        wake ring, wakes surface by surface, row-major.
+    """
     return normalwash_matrix(lattice.collocation, lattice.normals, wake.vertices,
                              lattice.symmetry, lattice.core_radius, device)
 

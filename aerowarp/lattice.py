@@ -158,6 +158,22 @@ def panel_normals(vertices: np.ndarray) -> np.ndarray:
     return normal / np.linalg.norm(normal, axis=-1, keepdims=True)
 
 
+#: A panel must be more than this many core radii across (chordwise and spanwise): its
+#: collocation point lies half a panel from its ring's sides, and must lie outside their core.
+CORE_FACTOR = 2.0
+
+
+def _smallest_extent(grid: np.ndarray) -> tuple:
+    """The smallest chordwise or spanwise extent of a surface's panels (m), the mean of two
+    opposite sides (a triangular panel keeps a positive one), and that panel's (i, j)."""
+    chordwise = np.linalg.norm(np.diff(grid, axis=0), axis=-1)      # (M, N + 1)
+    spanwise = np.linalg.norm(np.diff(grid, axis=1), axis=-1)       # (M + 1, N)
+    extent = np.minimum(0.5 * (chordwise[:, :-1] + chordwise[:, 1:]),
+                        0.5 * (spanwise[:-1] + spanwise[1:]))       # (M, N)
+    i, j = np.unravel_index(int(np.argmin(extent)), extent.shape)
+    return float(extent[i, j]), (int(i), int(j))
+
+
 def _validate_grid(grid, k: int) -> np.ndarray:
     grid = np.array(grid, dtype=np.float64)
     if grid.ndim != 3 or grid.shape[2] != 3 or grid.shape[0] < 2 or grid.shape[1] < 2:
@@ -190,7 +206,8 @@ class Lattice:
         wing, or one half of a symmetric wing).  Forces are those on the meshed surfaces.
     core_radius : float
         Vortex-core cut-off (m): a segment induces no velocity at points closer than
-        this to its line or its end points.
+        this to its line or its end points.  Every panel must be more than
+        ``CORE_FACTOR`` (2) core radii across, chordwise and spanwise.
     """
 
     surfaces: tuple
@@ -205,8 +222,21 @@ class Lattice:
             raise ValueError("a lattice needs at least one surface")
         grids = tuple(_validate_grid(g, k) for k, g in enumerate(surfaces))
         object.__setattr__(self, "surfaces", grids)
+        if isinstance(self.core_radius, (bool, np.bool_)) or not isinstance(
+                self.core_radius, (int, float, np.integer, np.floating)):
+            raise TypeError(f"core_radius must be a real number (m), got {self.core_radius!r}")
         if not (self.core_radius > 0.0 and np.isfinite(self.core_radius)):
             raise ValueError(f"core_radius must be positive and finite, got {self.core_radius}")
+        if not isinstance(self.symmetry, (bool, np.bool_)):
+            raise TypeError(f"symmetry must be True or False, got {self.symmetry!r}")
+        for k, g in enumerate(grids):
+            size, (i, j) = _smallest_extent(g)
+            if size <= CORE_FACTOR * self.core_radius:
+                raise ValueError(
+                    f"surface {k}: panel ({i}, {j}) is {size:.3g} m across, not more than "
+                    f"{CORE_FACTOR:g} vortex core radii (core_radius = {self.core_radius:g} m): its "
+                    f"collocation point would lie inside its own ring's core and the solution would "
+                    f"be meaningless; use larger panels or a smaller core_radius")
         if self.symmetry:
             for k, g in enumerate(grids):
                 if np.any(g[..., 1] < -1e-12):

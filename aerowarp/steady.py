@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,8 +13,12 @@ from . import _device, _forces
 from .influence import Wake, normalwash_matrix, segment_sets
 from .lattice import Lattice
 
-__all__ = ["SteadySolution", "SteadyCache", "solve_steady", "solve_with_wake", "free_stream",
+__all__ = ["MAX_INCIDENCE_DEG", "SteadySolution", "SteadyCache", "solve_steady", "solve_with_wake", "free_stream",
            "steady_wake", "kutta_columns", "kutta_matrix"]
+
+#: Largest angle of attack (deg) the attached-flow vortex lattice is taken to be valid for:
+#: beyond it :func:`solve_steady` warns of stall (the answer is potential flow, not a real wing).
+MAX_INCIDENCE_DEG = 15.0
 
 #: The steady wake's far end lies this many lattice sizes downstream; its closing segment
 #: then changes the velocity on the wing by about (size / distance)^2 = 1e-12 relative.
@@ -21,7 +26,20 @@ FAR_WAKE_FACTOR = 1e6
 
 
 def free_stream(velocity: float, alpha_deg: float) -> np.ndarray:
-    """Free-stream vector (m/s, G frame) tilted by ``alpha_deg`` in the x-z plane (from below)."""
+    """Free-stream vector (m/s, G frame) tilted by ``alpha_deg`` in the x-z plane (from below).
+
+    Parameters
+    ----------
+    velocity : float
+        Free-stream speed (m/s).
+    alpha_deg : float
+        Angle of attack (deg): the stream comes from below for a positive angle.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        ``velocity * (cos a, 0, sin a)``, m/s, G frame.
+    """
     a = np.radians(alpha_deg)
     return velocity * np.array([np.cos(a), 0.0, np.sin(a)])
 
@@ -105,9 +123,24 @@ class SteadyCache:
     (on the Pazy wing at N = 60 it saves two of the six sweeps of the last iterations). The path
     then depends on the solve before, so an unsteady run (which must repeat itself on a
     restart) keeps the default.
+
+    Parameters
+    ----------
+    rtol : float
+        Relative residual (2-norm, over that of the right-hand side) a reuse of old factors
+        must reach; positive.
+    max_iter : int
+        Refinement sweeps, and GMRES iterations, at most per reuse before factoring anew; >= 1.
+    warm_start : bool
+        Start the refinement from the previous solution (see above).
     """
 
     def __init__(self, rtol: float = 1e-13, max_iter: int = 12, warm_start: bool = False):
+        _check_positive(rtol=rtol)
+        if isinstance(max_iter, (bool, np.bool_)) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+            raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
+        if not isinstance(warm_start, (bool, np.bool_)):
+            raise TypeError(f"warm_start must be True or False, got {warm_start!r}")
         self.rtol = float(rtol)
         self.max_iter = int(max_iter)
         self.warm_start = bool(warm_start)
@@ -117,6 +150,20 @@ class SteadyCache:
         self._last = None
 
     def solve(self, matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """Solve ``matrix x = rhs`` on the kept factors where they serve, else factor anew.
+
+        Parameters
+        ----------
+        matrix : ndarray, shape (n, n)
+            The influence matrix (1/m: normal velocity per unit circulation).
+        rhs : ndarray, shape (n,)
+            The normal wash to cancel (m/s).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The circulations (m^2/s).
+        """
         x = self._solve(matrix, rhs)
         if self.warm_start:
             self._last = x
@@ -240,6 +287,18 @@ class SteadySolution:
 
     Attributes
     ----------
+    lattice : Lattice
+        The wing solved.
+    velocity : float
+        Free-stream speed (m/s).
+    alpha_deg : float
+        Angle of attack (deg) of the free stream in the x-z plane.
+    density : float
+        Air density (kg/m^3).
+    moment_point : ndarray, shape (3,)
+        Point (m, G frame) ``moment`` is taken about.
+    wake : Wake
+        The horseshoe wake (vertices, m, G frame) with its circulation (m^2/s).
     gamma : ndarray, shape (n_panels,)
         Bound ring circulation (m^2/s), flat panel ordering.
     vertex_forces : tuple of ndarray, each (M + 1, N + 1, 3)
@@ -273,9 +332,18 @@ class SteadySolution:
     CM: float
 
 
+def _check_real(name: str, value) -> float:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number, got {value!r}")
+    if not np.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}")
+    return value
+
+
 def _check_positive(**values):
     for name, value in values.items():
-        if not (np.isfinite(value) and value > 0.0):
+        _check_real(name, value)
+        if not value > 0.0:
             raise ValueError(f"{name} must be positive and finite, got {value}")
 
 
@@ -292,6 +360,8 @@ def solve_steady(lat: Lattice, velocity: float, alpha_deg: float, density: float
         Free-stream speed (m/s).
     alpha_deg : float
         Angle of attack (deg): the stream is tilted in the x-z plane, coming from below.
+        Beyond ``MAX_INCIDENCE_DEG`` (15 deg) either way a warning says the attached-flow model
+        does not hold (stall).
     density : float
         Air density (kg/m^3).
     moment_point : array_like, shape (3,)
@@ -307,7 +377,20 @@ def solve_steady(lat: Lattice, velocity: float, alpha_deg: float, density: float
     -------
     SteadySolution
     """
+    if not isinstance(lat, Lattice):
+        raise TypeError(f"lat must be an aerowarp.Lattice, got {type(lat).__name__}")
     _check_positive(velocity=velocity, density=density)
+    _check_real("alpha_deg", alpha_deg)
+    if reference_chord is not None:
+        _check_positive(reference_chord=reference_chord)
+    if cache is not None and not isinstance(cache, SteadyCache):
+        raise TypeError(f"cache must be an aerowarp.SteadyCache, got {type(cache).__name__}")
+    if np.shape(moment_point) != (3,) or not np.all(np.isfinite(np.asarray(moment_point, dtype=np.float64))):
+        raise ValueError(f"moment_point must be a finite (3,) point (m, G frame), got {moment_point!r}")
+    if abs(alpha_deg) > MAX_INCIDENCE_DEG:
+        warnings.warn(f"alpha_deg = {alpha_deg:g} is beyond MAX_INCIDENCE_DEG = {MAX_INCIDENCE_DEG:g} deg: "
+                      f"potential flow with an attached, flat wake is not valid for such angles (stall)",
+                      UserWarning, stacklevel=2)
     device = _device.check_device(device)
     v_inf = free_stream(velocity, alpha_deg)
     with _device.blas_threads(device):

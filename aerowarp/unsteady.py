@@ -103,7 +103,20 @@ class UnsteadyFlow:
         return float(np.linalg.norm(self.free_stream))
 
     def external_velocity(self, points: np.ndarray, time: float) -> np.ndarray:
-        """Free stream plus gust at points (n, 3), m/s, G frame."""
+        """Free stream plus gust at points, m/s, G frame.
+
+        Parameters
+        ----------
+        points : ndarray, shape (n, 3)
+            Where (m, G frame).
+        time : float
+            When (s), the flow's time (the gust front's travel is ``speed * time``).
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            Velocity (m/s, G frame).
+        """
         v = np.broadcast_to(np.asarray(self.free_stream), points.shape).copy()
         if self.gust is not None:
             v += self.gust.velocity(points, time, self.speed)
@@ -175,6 +188,8 @@ class UnsteadySnapshot:
         Lattice vertices of the geometry whose influence matrix the state's LU factors are of
         (None: no factors), and ``lu_age`` the steps since they were computed: a restore between
         steps refactors that geometry, so that the steps after it take the same path.
+    lu_age : int
+        Steps since the LU factors of ``lu_vertices`` were computed (0 without factors).
     """
 
     time: float
@@ -364,7 +379,14 @@ class UnsteadyState:
 
     def restore(self, snapshot: UnsteadySnapshot) -> None:
         """Return to ``snapshot`` (of this state, or of one with the same lattice shapes, wake
-        length and flow); the steps that follow repeat those after the snapshot bit for bit."""
+        length and flow); the steps that follow repeat those after the snapshot bit for bit.
+
+        Parameters
+        ----------
+        snapshot : UnsteadySnapshot
+            From :meth:`snapshot` of this state or of one with the same lattice shapes, wake
+            length and flow.
+        """
         if not isinstance(snapshot, UnsteadySnapshot):
             raise TypeError(f"snapshot must be an UnsteadySnapshot, got {type(snapshot).__name__}")
         if snapshot.lattice.shapes != self.lattice.shapes:
@@ -477,7 +499,20 @@ class UnsteadyState:
         and the loads at ``time + dt``.  See :func:`step` for the arguments; here
         ``vertex_velocities`` may also be a callable of no arguments that returns them: it is
         called once the device work on the new geometry (influence matrix, wake induction) has
-        been queued, so that the caller's host work overlaps it."""
+        been queued, so that the caller's host work overlaps it.
+
+        Parameters
+        ----------
+        vertices : ndarray (M + 1, N + 1, 3) or a sequence of them, optional
+            Lattice vertices (m, G frame) at the new time; unchanged if omitted.
+        vertex_velocities : ndarray (M + 1, N + 1, 3), a sequence of them, or a callable, optional
+            Velocities (m/s, G frame) of the lattice vertices at the new time (zero if omitted),
+            or a callable of no arguments returning them.
+
+        Returns
+        -------
+        UnsteadyForces
+        """
         if not self._convected:
             raise RuntimeError("convect() the wake before solve()")
         flow = self.flow

@@ -75,3 +75,19 @@ def test_gust_inputs_are_validated():
         aerowarp.FrozenTurbulence(times=np.array([0.0, 0.0]), values=np.array([1.0, 2.0]))
     with pytest.raises(ValueError, match=r"points: expected shape \(n, 3\)"):
         aerowarp.SharpEdgedGust(amplitude=1.0).velocity(np.zeros(3), 0.0, 1.0)
+
+
+@pytest.mark.parametrize("make, field", [
+    (lambda: aerowarp.OneMinusCosineGust(length=1.0, amplitude=np.nan), "OneMinusCosineGust.amplitude"),
+    (lambda: aerowarp.OneMinusCosineGust(length=np.inf), "OneMinusCosineGust.length"),
+    (lambda: aerowarp.SharpEdgedGust(x0=np.nan), "SharpEdgedGust.x0"),
+    (lambda: aerowarp.HarmonicGust(phase_deg=np.inf), "HarmonicGust.phase_deg"),
+    (lambda: aerowarp.SharpEdgedGust(direction=(np.nan, 0.0, 1.0)), "direction"),
+    (lambda: aerowarp.FrozenTurbulence(times=[0.0, np.nan], values=[0.0, 1.0]), "times and values must be finite"),
+    (lambda: aerowarp.von_karman_turbulence(1.0, 100.0, 0.0, 1.0, 0.01, seed=1), "speed"),
+    (lambda: aerowarp.von_karman_turbulence(1.0, 100.0, 30.0, 1.0, -0.01, seed=1), "dt"),
+    (lambda: aerowarp.von_karman_psd([np.nan], 1.0, 100.0, 30.0), "omega"),
+])
+def test_gust_fields_are_checked_by_name(make, field):
+    with pytest.raises(ValueError, match=field):
+        make()

@@ -98,3 +98,11 @@ def test_collocation_vertex_map():
                                rtol=0, atol=1e-15 * np.abs(grid).max())
     with pytest.raises(ValueError, match="positive integers"):
         aerowarp.ring_vertex_map(0, 3)
+
+
+def test_panels_inside_the_vortex_core_are_refused():
+    with pytest.raises(ValueError, match=r"panel \(0, 0\) is 5e-13 m across.*core_radius = 1e-09 m"):
+        aerowarp.Lattice.rectangular(0.55, 1e-12, 2, 4)
+    with pytest.raises(ValueError, match="core_radius = 0.01 m"):
+        aerowarp.Lattice.rectangular(1.0, 0.1, 8, 4, core_radius=1e-2)
+    aerowarp.Lattice.rectangular(1.0, 0.1, 4, 4, core_radius=1e-2)     # 0.025 m panels: 2.5 radii

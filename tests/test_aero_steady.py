@@ -160,3 +160,14 @@ def test_steady_cache_warm_start_from_the_previous_solution():
         np.testing.assert_allclose(out.gamma, direct.gamma, rtol=0, atol=1e-11 * np.abs(direct.gamma).max())
         assert cache.factorisations == 1
     assert sweeps[1] < sweeps[0]      # measured: 1 sweep against 3
+
+
+def test_stall_warning_beyond_the_limit_angle():
+    lat = aerowarp.Lattice.rectangular(1.0, 0.2, 2, 2)
+    assert aerowarp.MAX_INCIDENCE_DEG == 15.0
+    with pytest.warns(UserWarning, match="stall"):
+        aerowarp.solve_steady(lat, 10.0, -16.0, 1.2)
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        aerowarp.solve_steady(lat, 10.0, 15.0, 1.2)

@@ -32,40 +32,8 @@ import pytest
 PACKAGES = ("structures", "aerowarp", "stability", "stability.cases")
 _OURS = {"structures", "aerowarp", "stability"}
 
-# Parameters of aerowarp that are not documented yet: to document, then remove here.
-# structures and stability have none.
-KNOWN_GAPS: set[str] = {
-    # aerowarp: to document
-    "aerowarp.FrozenTurbulence.__init__:x0", "aerowarp.FrozenTurbulence.__init__:direction",
-    "aerowarp.FrozenTurbulence.profile:s", "aerowarp.FrozenTurbulence.profile:speed",
-    "aerowarp.Gust.profile:s", "aerowarp.Gust.profile:speed",
-    "aerowarp.HarmonicGust.__init__:x0", "aerowarp.HarmonicGust.__init__:direction",
-    "aerowarp.HarmonicGust.profile:s", "aerowarp.HarmonicGust.profile:speed",
-    "aerowarp.LinearSystem.__init__:A", "aerowarp.LinearSystem.__init__:B_natural",
-    "aerowarp.LinearSystem.__init__:C", "aerowarp.LinearSystem.__init__:D_natural",
-    "aerowarp.LinearSystem.__init__:dt",
-    "aerowarp.LinearSystem.solve_shifted:z", "aerowarp.LinearSystem.solve_shifted:rhs",
-    "aerowarp.LinearSystem.frequency_response:z",
-    "aerowarp.OneMinusCosineGust.__init__:x0", "aerowarp.OneMinusCosineGust.__init__:direction",
-    "aerowarp.OneMinusCosineGust.profile:s", "aerowarp.OneMinusCosineGust.profile:speed",
-    "aerowarp.SharpEdgedGust.__init__:x0", "aerowarp.SharpEdgedGust.__init__:direction",
-    "aerowarp.SharpEdgedGust.profile:s", "aerowarp.SharpEdgedGust.profile:speed",
-    "aerowarp.UnsteadyFlow.external_velocity:points",
-    "aerowarp.UnsteadyFlow.external_velocity:time",
-    "aerowarp.UnsteadySnapshot.__init__:lu_age",
-    "aerowarp.UnsteadyState.restore:snapshot",
-    "aerowarp.UnsteadyState.solve:vertices", "aerowarp.UnsteadyState.solve:vertex_velocities",
-    "aerowarp.SteadyCache.__init__:rtol", "aerowarp.SteadyCache.__init__:max_iter",
-    "aerowarp.SteadyCache.__init__:warm_start",
-    "aerowarp.SteadyCache.solve:matrix", "aerowarp.SteadyCache.solve:rhs",
-    "aerowarp.SteadySolution.__init__:lattice", "aerowarp.SteadySolution.__init__:velocity",
-    "aerowarp.SteadySolution.__init__:alpha_deg", "aerowarp.SteadySolution.__init__:density",
-    "aerowarp.SteadySolution.__init__:moment_point", "aerowarp.SteadySolution.__init__:wake",
-    "aerowarp.blas_threads:device",
-    "aerowarp.bound_aic:lattice", "aerowarp.bound_aic:device",
-    "aerowarp.free_stream:velocity", "aerowarp.free_stream:alpha_deg",
-    "aerowarp.wake_aic:lattice", "aerowarp.wake_aic:wake", "aerowarp.wake_aic:device",
-}
+# Parameters that are not documented yet: to document, then remove here. None today.
+KNOWN_GAPS: set[str] = set()
 
 # Callables with **kwargs (or bare *args) never get a gap entry: their keyword check is below.
 KNOWN_KWARGS_GAPS: set[str] = set()  # callables with **kwargs that accept a bogus keyword: to fix
