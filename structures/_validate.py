@@ -9,7 +9,10 @@ from .exceptions import ShapeError
 
 def as_array(value, shape: tuple, name: str) -> np.ndarray:
     """float64 copy of ``value`` with exactly ``shape`` (``-1`` matches any length)."""
-    arr = np.array(value, dtype=float)
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise TypeError(f"{name} must be an array of numbers, got {value!r} ({err})") from None
     ok = arr.ndim == len(shape) and all(s == -1 or s == a for s, a in zip(shape, arr.shape))
     if not ok:
         want = str(tuple("n" if s == -1 else s for s in shape)).replace("'", "")

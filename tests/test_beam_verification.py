@@ -475,3 +475,44 @@ def test_singular_tangent_raises_a_specific_error():
     assert issubclass(st.SingularMatrixError, st.ConvergenceError)
     assert issubclass(st.SingularMatrixError, RuntimeError)
     assert issubclass(st.SingularMatrixError, np.linalg.LinAlgError)
+
+
+# ----------------------------------------------------------------------------- strains
+@pytest.mark.parametrize("element_nodes", [2, 3])
+def test_section_strains_give_the_element_strain_energy(element_nodes):
+    """The host strains at the stiffness Gauss points reproduce the CasADi element's strain
+    energy, 1/2 sum w eps^T S eps, to round-off, at a large 3D deformation."""
+    beam = st.Beam.uniform(length=1.0, n_elements=4, EA=1e4, GA=5e3, GJ=2.0, EI_flap=3.0, EI_edge=7.0,
+                           element_nodes=element_nodes)
+    state = st.solve_static(beam, tip_force=[0.3, 0.5, 2.0], tip_moment=[1.0, 2.0, 0.5])
+    eps = st.section_strains(beam, state.q)
+    energy = 0.5 * np.einsum("eg,egi,eij,egj->", beam._gauss["k"]["wds"], eps, beam.stiffness, eps)
+    np.testing.assert_allclose(energy, st.mechanical_energy(state)[1], rtol=1e-12)
+    np.testing.assert_array_equal(st.section_strains(beam, np.zeros(beam.n_dof)), 0.0)
+
+
+def test_large_axial_strain_warns_and_large_curvature_does_not():
+    beam = st.Beam.uniform(length=1.0, n_elements=2, EA=1e4, GA=1e4, GJ=1.0, EI_flap=1.0, EI_edge=1.0)
+    with pytest.warns(st.LargeStrainWarning, match=r"axial strain 0\.1 in element \d exceeds STRAIN_LIMIT = 0\.05"):
+        st.solve_static(beam, tip_force=[0.0, 1e3, 0.0])
+    ok = st.solve_static(beam, tip_force=[0.0, 0.9 * st.STRAIN_LIMIT * 1e4, 0.0])
+    assert st.check_strains(beam, ok.q, "here") == pytest.approx(0.9 * st.STRAIN_LIMIT, rel=1e-9)
+
+
+def test_solver_tolerances_are_checked_up_front():
+    beam = st.Beam.uniform(length=1.0, n_elements=2, EA=1e4, GA=1e4, GJ=1.0, EI_flap=1.0, EI_edge=1.0)
+    for kwargs, name in [(dict(rtol=0.0), "rtol"), (dict(rtol=-1e-9), "rtol"), (dict(atol=-1.0), "atol"),
+                         (dict(max_iter=0), "max_iter"), (dict(min_step=0.0), "min_step")]:
+        with pytest.raises(ValueError, match=name):
+            st.solve_static(beam, tip_force=[0.0, 0.0, 1.0], **kwargs)
+    with pytest.raises(ValueError, match="rtol must be positive"):
+        st.GeneralizedAlpha(beam, dt=1e-3, rtol=-1e-9)
+    with pytest.raises(ValueError, match="max_iter must be a positive integer"):
+        st.GeneralizedAlpha(beam, dt=1e-3, max_iter=0)
+
+
+def test_centre_of_mass_offset_needs_its_parallel_axis_inertia():
+    props = dict(length=1.0, n_elements=2, EA=1e4, GA=1e4, GJ=1.0, EI_flap=1.0, EI_edge=1.0, mass_per_length=0.5)
+    with pytest.raises(ValueError, match=r"torsional_inertia = 0\.001 kg m .* at least mass_per_length \* \|cg\|\^2"):
+        st.Beam.uniform(**props, torsional_inertia=1e-3, cg=(1.5, 0.0))
+    st.Beam.uniform(**props, torsional_inertia=0.5 * 1.5**2, cg=(1.5, 0.0))   # the point mass on a rod: allowed
