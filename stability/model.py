@@ -31,8 +31,9 @@ __all__ = ["AeroelasticModel", "FlightCondition", "GRAVITY", "MAX_INCIDENCE_DEG"
 #: Gravity's acceleration (m/s^2, G frame) when a condition has ``gravity=True``.
 GRAVITY = np.array([0.0, 0.0, -9.81])
 
-#: Largest section incidence (deg) the attached-flow vortex lattice is taken to be valid for.
-MAX_INCIDENCE_DEG = 15.0
+#: Largest section incidence (deg) the attached-flow vortex lattice is taken to be valid for
+#: (aerowarp's, which ``aerowarp.solve_steady`` warns beyond).
+MAX_INCIDENCE_DEG = aerowarp.MAX_INCIDENCE_DEG
 STALL_WARNING = "potential flow with an attached, flat wake is not valid for such angles (stall)"
 
 

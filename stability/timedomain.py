@@ -161,13 +161,12 @@ class Checkpoint:
         """
         import zipfile
 
-        try:
-            with np.load(path) as data:   # a field added since the file was written takes its default
-                values = {k: data[k] for k in cls.__dataclass_fields__ if k in data.files}
-        except FileNotFoundError:
-            raise
-        except (zipfile.BadZipFile, EOFError, OSError, ValueError) as err:
-            raise CheckpointError(f"{path}: not a complete checkpoint file ({err})") from err
+        with open(path, "rb") as fh:      # a missing file is a FileNotFoundError as it is
+            try:
+                with np.load(fh) as data:     # a field added since the file was written takes its default
+                    values = {k: data[k] for k in cls.__dataclass_fields__ if k in data.files}
+            except (zipfile.BadZipFile, EOFError, OSError, ValueError) as err:
+                raise CheckpointError(f"{path}: not a complete checkpoint file ({err})") from err
         required = [f.name for f in dataclasses.fields(cls)
                     if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
         missing = [k for k in required if k not in values]
