@@ -8,9 +8,8 @@ from scipy.special import hankel2, jv
 
 wp.init()
 
-#: "cpu" always; "cuda:0" when a GPU is present (skipped otherwise).
-DEVICES = ["cpu", pytest.param("cuda:0", marks=pytest.mark.skipif(
-    not wp.is_cuda_available(), reason="no CUDA device"))]
+#: "cpu" always; "cuda:0" marked ``gpu`` (conftest.py skips it where no CUDA device is present).
+DEVICES = ["cpu", pytest.param("cuda:0", marks=pytest.mark.gpu)]
 
 
 def numpy_segment(p, a, b, core=1e-9):

@@ -393,7 +393,7 @@ def test_chunked_grid_velocity_matches_the_grid_walk():
         np.testing.assert_allclose(got.numpy(), ref.numpy(), rtol=0, atol=1e-14 * scale)
 
 
-@pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")
+@pytest.mark.gpu
 @pytest.mark.parametrize("free_wake", [False, True])
 def test_gpu_step_matches_the_cpu(free_wake):
     """The device path (chunked sums, GPU reciprocals) against the CPU over 8 heaving steps with
