@@ -11,7 +11,8 @@ from .kinematics import rotated_jacobian, rotated_work_hessian, rotation_derivat
 from .loads import Loads
 from .modal import Modes, classify, eigenmodes, linear_matrices, mac, modes, track
 from .rotation import crv_compose, crv_rescale, crv_to_matrix, matrix_to_crv, skew
-from .sections import LumpedMass, section_mass, section_stiffness
+from .sections import (NASTRAN_TO_B, SLOTS_4X4, SLOTS_6X6, LumpedMass, Section, lumped_mass_from_frame,
+                       section_mass, section_stiffness)
 from .state import BeamState
 from .pazy import pazy_beam
 from .static import solve_static
@@ -23,7 +24,8 @@ __all__ = [
     "ConvergenceError", "EvaluationError", "LargeStrainWarning", "ShapeError", "SingularMatrixError",
     "STRAIN_LIMIT", "check_strains", "section_strains",
     "Modes", "classify", "eigenmodes", "linear_matrices", "mac", "modes", "track", "pazy_beam",
-    "section_mass", "section_stiffness", "solve_static", "shape_functions",
+    "section_mass", "section_stiffness", "Section", "lumped_mass_from_frame", "NASTRAN_TO_B", "SLOTS_4X4",
+    "SLOTS_6X6", "solve_static", "shape_functions",
     "skew", "crv_to_matrix", "matrix_to_crv", "crv_rescale", "crv_compose",
     "rotated_jacobian", "rotated_work_hessian", "rotation_derivative",
 ]

@@ -10,7 +10,7 @@ import numpy as np
 from .rotation import crv_to_matrix, matrix_to_crv
 from ._validate import as_array, check_finite, check_number, check_symmetric
 from .exceptions import ShapeError
-from .sections import LumpedMass, section_mass, section_stiffness
+from .sections import LumpedMass, Section, section_mass, section_stiffness
 
 __all__ = ["Beam", "shape_functions"]
 
@@ -47,6 +47,23 @@ def shape_functions(element_nodes: int, xi) -> tuple[np.ndarray, np.ndarray]:
 
 
 _shape_functions = shape_functions  # deprecated private alias, kept until its last importers move
+
+
+def _element_nodes(element_nodes, element_order) -> int:
+    """Nodes per element from either name (``element_order`` 1 or 2 is ``element_nodes`` 2 or 3);
+    3 if neither is given; a ValueError when a value is not allowed or the two disagree."""
+    if element_order is not None:
+        if isinstance(element_order, (bool, np.bool_)) or element_order not in (1, 2):
+            raise ValueError(f"element_order must be 1 (two-node) or 2 (three-node), got {element_order!r}")
+        if element_nodes is not None and element_nodes != element_order + 1:
+            raise ValueError(f"element_nodes = {element_nodes!r} and element_order = {element_order!r} "
+                             f"disagree (element_nodes = element_order + 1): give one of them")
+        return int(element_order) + 1
+    if element_nodes is None:
+        return 3
+    if isinstance(element_nodes, (bool, np.bool_)) or element_nodes not in (2, 3):
+        raise ValueError(f"element_nodes must be 2 or 3, got {element_nodes!r}")
+    return int(element_nodes)
 
 
 def _as_section_stack(value, n_elements: int, name: str) -> np.ndarray:
@@ -182,15 +199,19 @@ class Beam:
         cls,
         nodes: np.ndarray,
         stiffness: np.ndarray,
-        mass: np.ndarray,
-        element_nodes: int = 3,
+        mass: np.ndarray | None,
+        element_nodes: int | None = None,
         lumped_masses=(),
         section_e2=(-1.0, 0.0, 0.0),
+        *,
+        element_order: int | None = None,
     ) -> "Beam":
-        """A chain of elements through ``nodes`` (n_elements * (element_nodes - 1) + 1 of them).
+        """A chain of elements through ``nodes`` (n_elements * element_order + 1 of them).
 
-        Element ``e`` uses nodes ``e*p .. e*p + p`` with ``p = element_nodes - 1``. Clamped at
-        node 0.
+        Element ``e`` uses nodes ``e*p .. e*p + p`` with ``p = element_order = element_nodes - 1``.
+        Clamped at node 0. Give the element type by ``element_order`` (the clearer name) or
+        ``element_nodes``, not both unless they agree; neither gives three-node (quadratic)
+        elements, the default of the generic builders (see :class:`Beam`).
 
         Parameters
         ----------
@@ -199,10 +220,58 @@ class Beam:
         stiffness : (6, 6) or (n_elements, 6, 6) array_like
             Sectional stiffness, one for all elements or one per element, section frame B, in
             the order of :class:`Beam` (N, N m^2).
-        mass : (6, 6) or (n_elements, 6, 6) array_like
+        mass : (6, 6) or (n_elements, 6, 6) array_like or None
             Sectional mass per unit length about the reference line, B frame (kg/m, kg, kg m).
-        element_nodes : int
-            Nodes per element, 2 or 3.
+            None (or zeros): no distributed mass, the beam's mass is all in ``lumped_masses``.
+        element_nodes : int or None
+            Nodes per element, 2 or 3; None: ``element_order + 1``, or 3 if that is None too.
+        lumped_masses : sequence of LumpedMass
+            Point masses at nodes.
+        section_e2 : (3,) or (n_nodes, 3) array_like
+            Direction of e2 (towards the leading edge) at the nodes, G frame; see :class:`Beam`.
+        element_order : int or None
+            Polynomial order of the elements' shape functions: 1 (two-node, linear) or 2
+            (three-node, quadratic); None: from ``element_nodes`` (default 2, quadratic).
+
+        Returns
+        -------
+        Beam
+        """
+        element_nodes = _element_nodes(element_nodes, element_order)
+        nodes = as_array(nodes, (-1, 3), "nodes")
+        if mass is None:
+            mass = np.zeros((6, 6))
+        p = element_nodes - 1
+        if (nodes.shape[0] - 1) % p or nodes.shape[0] < element_nodes:
+            raise ShapeError(
+                f"{element_nodes}-node elements need n_elements*{p}+1 nodes, got {nodes.shape[0]}"
+            )
+        n_el = (nodes.shape[0] - 1) // p
+        elements = np.array([np.arange(e * p, e * p + p + 1) for e in range(n_el)])
+        return cls(nodes, elements, stiffness, mass, tuple(lumped_masses), section_e2)
+
+    @classmethod
+    def from_sections(
+        cls,
+        nodes: np.ndarray,
+        sections,
+        element_order: int = 2,
+        lumped_masses=(),
+        section_e2=(-1.0, 0.0, 0.0),
+    ) -> "Beam":
+        """A chain of elements through ``nodes`` with :class:`~structures.Section` properties.
+
+        The same beam as :meth:`from_nodes` with the sections' stiffness and mass stacked.
+
+        Parameters
+        ----------
+        nodes : (n_nodes, 3) array_like
+            Undeformed positions of the reference line's nodes in order from the root, m, G
+            frame; ``n_elements * element_order + 1`` of them.
+        sections : Section or sequence of Section
+            One section for all elements, or one per element (root first).
+        element_order : int
+            1 (two-node, linear) or 2 (three-node, quadratic, the default of :meth:`from_nodes`).
         lumped_masses : sequence of LumpedMass
             Point masses at nodes.
         section_e2 : (3,) or (n_nodes, 3) array_like
@@ -212,17 +281,16 @@ class Beam:
         -------
         Beam
         """
-        nodes = as_array(nodes, (-1, 3), "nodes")
-        p = element_nodes - 1
-        if element_nodes not in (2, 3):
-            raise ValueError(f"element_nodes must be 2 or 3, got {element_nodes}")
-        if (nodes.shape[0] - 1) % p or nodes.shape[0] < element_nodes:
-            raise ShapeError(
-                f"{element_nodes}-node elements need n_elements*{p}+1 nodes, got {nodes.shape[0]}"
-            )
-        n_el = (nodes.shape[0] - 1) // p
-        elements = np.array([np.arange(e * p, e * p + p + 1) for e in range(n_el)])
-        return cls(nodes, elements, stiffness, mass, tuple(lumped_masses), section_e2)
+        single = isinstance(sections, Section)
+        items = [sections] if single else list(sections)
+        if not items or not all(isinstance(s, Section) for s in items):
+            raise TypeError("sections must be a Section or a non-empty sequence of Section objects")
+        stiffness = np.array([s.stiffness for s in items])
+        mass = np.array([s.mass for s in items])
+        if single:
+            stiffness, mass = stiffness[0], mass[0]
+        return cls.from_nodes(nodes, stiffness, mass, lumped_masses=lumped_masses, section_e2=section_e2,
+                              element_order=element_order)
 
     @classmethod
     def uniform(

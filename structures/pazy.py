@@ -22,7 +22,7 @@ import numpy as np
 
 from ._validate import check_bool, check_count, check_number
 from .beam import Beam
-from .sections import LumpedMass
+from .sections import LumpedMass, Section, lumped_mass_from_frame
 
 __all__ = ["pazy_beam", "CHORD", "ELASTIC_AXIS", "TIP_MASS", "TIP_MASS_OFFSET"]
 
@@ -35,16 +35,13 @@ TIP_MASS = 0.010
 TIP_MASS_OFFSET = (1.0 - ELASTIC_AXIS) * CHORD
 """Its distance aft of the reference line (at the trailing edge), m."""
 
-# data frame (x aft, y span, z normal) -> section frame B (e1 = y, e2 = -x, e3 = z)
-_TO_B = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
-
-
 def _table(name: str) -> np.ndarray:
     text = resources.files("structures").joinpath("data", "pazy", name).read_text()
     return np.loadtxt(text.splitlines(), delimiter=",", skiprows=1)
 
 
 def _stiffness_6x6(row: np.ndarray, shear: float) -> np.ndarray:
+    """The 6x6 stiffness of a table row (Element, K11, K22, K33, K44, K12, K13, K14, K23, K24, K34)."""
     k11, k22, k33, k44, k12, k13, k14, k23, k24, k34 = row[1:]
     k4 = np.array([
         [k11, k12, k13, k14],
@@ -52,11 +49,7 @@ def _stiffness_6x6(row: np.ndarray, shear: float) -> np.ndarray:
         [k13, k23, k33, k34],
         [k14, k24, k34, k44],
     ])
-    out = np.zeros((6, 6))
-    idx = [0, 3, 4, 5]  # axial, twist, bending about e2, bending about e3
-    out[np.ix_(idx, idx)] = k4
-    out[1, 1] = out[2, 2] = shear
-    return out
+    return Section.from_4x4(k4, shear=shear).stiffness
 
 
 def pazy_beam(
@@ -111,10 +104,9 @@ def pazy_beam(
     nodes = np.vstack(nodes)
     lumped = []
     for k, row in enumerate(inertia):
-        mass, cg, tensor = row[1], row[2:5], row[5:]
-        ixx, iyy, izz, ixy, ixz, iyz = tensor
-        j_data = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-        lumped.append(LumpedMass(k * per_segment, mass, _TO_B @ cg, _TO_B @ j_data @ _TO_B.T))
+        # the table's products of inertia are the tensor's own entries (structures/data/pazy/README.md)
+        lumped.append(lumped_mass_from_frame(k * per_segment, row[1], row[2:5], row[5:],
+                                             frame="nastran", products="tensor"))
     if tip_mass:
         lumped.append(LumpedMass(nodes.shape[0] - 1, TIP_MASS, np.array([0.0, -TIP_MASS_OFFSET, 0.0])))
     return Beam.from_nodes(nodes, np.array(stacks), np.zeros((6, 6)), element_nodes, lumped)
