@@ -56,7 +56,9 @@ def _positive_env(name: str, default: int, minimum: int) -> int:
 
 
 _blas_controller = None
-_blas_limit = 0         # the limit of the innermost blas_threads context (0: none)
+_blas_lock = threading.Lock()
+_blas_active = 0        # blas_threads contexts inside, over all threads
+_blas_limiter = None    # threadpoolctl's limiter of the first of them, undone by the last out
 
 
 @contextlib.contextmanager
@@ -66,8 +68,11 @@ def blas_threads(device: str):
 
     aerowarp's solvers use it around their own work; a script that mixes its own BLAS-heavy
     steps with aerowarp CPU kernels may use it too, and a loop of many short calls (a stepper's
-    steps) may hold it once around the loop: a context nested in one with the same limit changes
-    nothing. Does nothing with ``AEROWARP_BLAS_THREADS=0``.
+    steps) may hold it once around the loop. BLAS's thread count belongs to the process: the
+    first context in (of any thread) sets the limit, contexts entered while one is held change
+    nothing (a count and a lock, no threadpoolctl call), and the last one out restores BLAS, so
+    that a thread leaving its context never lifts the limit under another thread's solve. Does
+    nothing with ``AEROWARP_BLAS_THREADS=0``.
 
     Parameters
     ----------
@@ -76,20 +81,26 @@ def blas_threads(device: str):
     """
     cuda = str(device).startswith("cuda")
     limit = _positive_env("AEROWARP_BLAS_THREADS", min(8, max(1, cpu_threads() // 2)) if cuda else 1, 0)
-    global _blas_controller, _blas_limit
-    if limit == 0 or limit == _blas_limit:      # nested in a context with the same limit: as is
+    if limit == 0:
         yield
         return
-    if _blas_controller is None:
-        import scipy.linalg  # noqa: F401  (scipy's own OpenBLAS is loaded by then)
-        from threadpoolctl import ThreadpoolController
-        _blas_controller = ThreadpoolController()
-    outer, _blas_limit = _blas_limit, limit
+    global _blas_controller, _blas_active, _blas_limiter
+    with _blas_lock:
+        if _blas_active == 0:
+            if _blas_controller is None:
+                import scipy.linalg  # noqa: F401  (scipy's own OpenBLAS is loaded by then)
+                from threadpoolctl import ThreadpoolController
+                _blas_controller = ThreadpoolController()
+            _blas_limiter = _blas_controller.limit(limits=limit, user_api="blas")
+        _blas_active += 1
     try:
-        with _blas_controller.limit(limits=limit, user_api="blas"):
-            yield
+        yield
     finally:
-        _blas_limit = outer
+        with _blas_lock:
+            _blas_active -= 1
+            if _blas_active == 0:
+                _blas_limiter.restore_original_limits()
+                _blas_limiter = None
 
 
 def _executor(n: int) -> ThreadPoolExecutor:

@@ -109,10 +109,9 @@ def test_two_processes_solve_two_wings_as_one_after_the_other(sequential):
 def test_two_threads_solve_two_lattices_as_one_after_the_other():
     """Each solve splits its kernels over aerowarp's one thread pool, which the two then share.
 
-    BLAS is held to one thread around the whole test, reference included: without that, one
-    thread's leaving ``aerowarp.blas_threads`` lets the other's LU factorisation run on all the
-    BLAS threads, which rounds differently (a few of 160 such solves differed in the last bit of
-    the circulation here; test_blas_limit_holds_while_another_thread_leaves_its_own)."""
+    BLAS is held to one thread around the whole test, reference included (an LU on more BLAS
+    threads rounds differently; ``aerowarp.blas_threads`` holds the limit until the last thread
+    leaves: test_blas_limit_holds_while_another_thread_leaves_its_own)."""
     with threadpool_limits(limits=1, user_api="blas"):
         reference = {name: solve_lattice(name) for name in LATTICES}
         work = {name: (lambda name=name: solve_lattice(name)) for name in LATTICES}
@@ -124,10 +123,6 @@ def _blas_threads_now() -> int:
     return max(pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas")
 
 
-@pytest.mark.xfail(strict=True, reason="aerowarp.blas_threads keeps its limit in module globals "
-                   "(_blas_limit) and sets it process-wide: a thread entering it while another "
-                   "is inside changes nothing, and the other's leaving restores every BLAS "
-                   "thread under the first one's solve, whose LU then rounds differently")
 def test_blas_limit_holds_while_another_thread_leaves_its_own():
     """Inside ``blas_threads`` BLAS stays on one thread, whatever other threads do meanwhile.
 
