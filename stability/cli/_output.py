@@ -17,6 +17,15 @@ def pyplot():
     return plt
 
 
+def write_note(path, text: str | None) -> None:
+    """Write ``text`` (what a partial result's files hold) to ``path``, or remove a note an
+    earlier, interrupted run left there when ``text`` is None."""
+    if text:
+        path.write_text(text + "\n")
+    elif path.exists():
+        path.unlink()
+
+
 def print_table(title: str, header: list[str], rows: list[list], out=sys.stdout) -> None:
     widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) for i, h in enumerate(header)]
     print(f"\n{title}", file=out)

@@ -15,7 +15,7 @@ from ..static import static_equilibrium
 from ..timedomain import TimeHistory, gust_response
 from ..exceptions import Interrupted
 from ._args import UsageError, add_condition_arguments, count, finite, non_negative, positive, speed_grid
-from ._output import pyplot, print_gust_summary
+from ._output import print_gust_summary, pyplot, write_note
 
 
 def _wing_from_args(args):
@@ -79,12 +79,9 @@ def _write_flutter(res, args, wing, kind: str, note: str | None = None) -> None:
                          *[f"frequency_Hz_{j}" for j in range(n)]])
         for v, tip, g, f in zip(res.velocities, res.tip_deflection, res.damping, res.frequency_hz):
             writer.writerow([f"{v:g}", f"{tip:.6g}", *[f"{x:.6g}" for x in g], *[f"{x:.6g}" for x in f]])
-    incomplete = args.out / "flutter_INCOMPLETE.txt"
-    if note:
-        incomplete.write_text(f"{note}: flutter_modes.csv and the plots hold the {res.velocities.size} "
-                              f"speeds finished before it ({res.velocities[0]:g}-{res.velocities[-1]:g} m/s).\n")
-    elif incomplete.exists():
-        incomplete.unlink()
+    write_note(args.out / "flutter_INCOMPLETE.txt", note and (
+        f"{note}: flutter_modes.csv and the plots hold the {res.velocities.size} speeds finished "
+        f"before it ({res.velocities[0]:g}-{res.velocities[-1]:g} m/s)."))
     plt = pyplot()
     axes = plot_vg(res, max_frequency_hz=args.max_frequency)
     axes[0].set_title(f"{wing.name}, {args.alpha:g} deg, {kind}" + (" (partial)" if note else ""))
@@ -183,12 +180,9 @@ def _write_gust(hist: TimeHistory, args, note: str | None = None) -> None:
             t, tip, lift, rf, rm, passes = row
             writer.writerow([f"{t:.9g}", *[f"{x:.9g}" for x in tip], f"{lift:.9g}", *[f"{x:.9g}" for x in rf],
                              *[f"{x:.9g}" for x in rm], int(passes)])
-    incomplete = args.out / "gust_INCOMPLETE.txt"
-    if note:
-        incomplete.write_text(f"{note}: gust_response.csv and the plot hold the run up to "
-                              f"t = {hist.time[-1]:.6g} s ({hist.time.size - 1} output steps).\n")
-    elif incomplete.exists():
-        incomplete.unlink()
+    write_note(args.out / "gust_INCOMPLETE.txt", note and (
+        f"{note}: gust_response.csv and the plot hold the run up to t = {hist.time[-1]:.6g} s "
+        f"({hist.time.size - 1} output steps)."))
     plt = pyplot()
     fig = hist.plot()
     png = args.out / "gust_response.png"
