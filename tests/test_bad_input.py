@@ -22,7 +22,7 @@ import stability
 from _bad_input_cases import Case
 from _bad_input_leaf import aero_cases, structural_cases
 from stability import (AeroelasticModel, Checkpoint, CheckpointError, CouplingSettings, FlightCondition,
-                       LinearSettings, ModelMismatchError, StaticSettings)
+                       LinearSettings, ModelMismatchError)
 from stability.cli import main as cli_main
 from stability.exceptions import Interrupted
 
