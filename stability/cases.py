@@ -11,13 +11,17 @@ __all__ = ["pazy", "goland"]
 
 
 def pazy(skin: bool = True, tip_mass: bool = False, n_chord: int = 16, n_span: int = 60,
-         wake_length_chords: float = 10.0, **kwargs) -> WingModel:
+         wake_length_chords: float = 10.0, variant: str = "pre", **kwargs) -> WingModel:
     """The Pazy wing: 0.55 m semi-span, 0.1 m chord, flat plate, wall-mounted (symmetry plane).
 
     The equivalent beam of Riso & Cesnik (``structures.pazy_beam``), reference line at 44.1 %
-    chord. Lattice defaults: 16 chordwise panels (the AePW3 setting) and 60 spanwise, uniform
-    (the tip deflection converges at first order in the spanwise panel size: at 50 m/s and
-    5 deg it changes by 1.1 % from 30 to 60 panels and by 0.6 % from 60 to 120).
+    chord. ``variant="pre"`` (the default) is the AePW3 pre-Pazy stage (0.100 m chord);
+    ``variant="final"`` the final wing tested in the Technion tunnel, with its FEM's chord,
+    0.0988504 m, and reference axis 0.043589 m aft of the leading edge (0.441 of that chord); the
+    semi-span is the beam's last keypoint (0.549844 m) for both. Lattice defaults, the same for
+    both: 16 chordwise panels (the AePW3 setting) and 60 spanwise, uniform (the tip deflection
+    converges at first order in the spanwise panel size: at 50 m/s and 5 deg it changes by 1.1 %
+    from 30 to 60 panels and by 0.6 % from 60 to 120, measured on the pre-Pazy wing).
 
     Parameters
     ----------
@@ -29,14 +33,20 @@ def pazy(skin: bool = True, tip_mass: bool = False, n_chord: int = 16, n_span: i
         Chordwise and spanwise panels of the lattice.
     wake_length_chords : float
         Length of the shed wake in chords (unsteady and linear analyses).
+    variant : {"pre", "final"}
+        Which wing: the pre-Pazy stage or the final, tunnel-tested wing.
     **kwargs
         To ``structures.pazy_beam`` when they name its arguments (``refinement``,
         ``element_nodes``, ``shear_stiffness``), else to the WingModel (``name``, ...).
     """
     beam_keys = {"refinement", "element_nodes", "shear_stiffness"}
-    beam = st.pazy_beam(skin=skin, tip_mass=tip_mass, **{k: kwargs.pop(k) for k in list(kwargs) if k in beam_keys})
-    name = f"Pazy (skin {'on' if skin else 'off'}{', tip mass' if tip_mass else ''})"
-    return WingModel(beam, chord=_pazy.CHORD, elastic_axis=_pazy.ELASTIC_AXIS, n_chord=n_chord,
+    beam = st.pazy_beam(skin=skin, tip_mass=tip_mass, variant=variant,
+                        **{k: kwargs.pop(k) for k in list(kwargs) if k in beam_keys})
+    final = variant == "final"
+    name = f"Pazy{' final' if final else ''} (skin {'on' if skin else 'off'}{', tip mass' if tip_mass else ''})"
+    chord, elastic_axis = ((_pazy.FINAL_CHORD, _pazy.FINAL_ELASTIC_AXIS) if final
+                           else (_pazy.CHORD, _pazy.ELASTIC_AXIS))
+    return WingModel(beam, chord=chord, elastic_axis=elastic_axis, n_chord=n_chord,
                      n_span=n_span, wake_length_chords=wake_length_chords, symmetry=True,
                      name=kwargs.pop("name", name), **kwargs)
 
