@@ -109,7 +109,7 @@ def pazy_beam(
 
     The default, one two-node element per data segment, is the discrete model the equivalent-beam
     data were identified on (UM/NAST: 15 constant-strain elements with the masses at their 16 end
-    points); it reproduces UM/NAST's frequencies. Refining (``refinement > 1`` or three-node
+    points); it reproduces UM/NAST's pre-Pazy frequencies. Refining (``refinement > 1`` or three-node
     elements) converges to the continuum beam with those piecewise-constant properties and point
     masses, whose third out-of-plane frequency is about 1.4 % lower (see docs/beam.md).
 
