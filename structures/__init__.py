@@ -10,7 +10,7 @@ from .exceptions import ConvergenceError, EvaluationError, LargeStrainWarning, S
 from .kinematics import rotated_jacobian, rotated_work_hessian, rotation_derivative
 from .loads import Loads
 from .modal import Modes, classify, eigenmodes, linear_matrices, mac, modes, track
-from .rotation import crv_compose, crv_rescale, crv_to_matrix, matrix_to_crv, skew
+from .rotation import crv_coefficients, crv_compose, crv_rescale, crv_to_matrix, matrix_to_crv, skew
 from .sections import (NASTRAN_TO_B, SLOTS_4X4, SLOTS_6X6, LumpedMass, Section, lumped_mass_from_frame,
                        section_mass, section_stiffness)
 from .state import BeamState
@@ -26,6 +26,6 @@ __all__ = [
     "Modes", "classify", "eigenmodes", "linear_matrices", "mac", "modes", "track", "pazy_beam",
     "section_mass", "section_stiffness", "Section", "lumped_mass_from_frame", "NASTRAN_TO_B", "SLOTS_4X4",
     "SLOTS_6X6", "solve_static", "shape_functions",
-    "skew", "crv_to_matrix", "matrix_to_crv", "crv_rescale", "crv_compose",
+    "skew", "crv_coefficients", "crv_to_matrix", "matrix_to_crv", "crv_rescale", "crv_compose",
     "rotated_jacobian", "rotated_work_hessian", "rotation_derivative",
 ]

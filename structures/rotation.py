@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["skew", "crv_to_matrix", "matrix_to_crv", "crv_rescale", "crv_compose"]
+__all__ = ["skew", "crv_coefficients", "crv_to_matrix", "matrix_to_crv", "crv_rescale", "crv_compose"]
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -35,6 +35,33 @@ def skew(v: np.ndarray) -> np.ndarray:
     return out
 
 
+def crv_coefficients(psi: np.ndarray):
+    """The Rodrigues coefficients ``a = sin t / t``, ``b = (1 - cos t) / t^2`` and
+    ``c = (t - sin t) / t^3`` of CRVs, ``t = |psi|`` (the numeric twins of the element
+    equations' symbolic ones).
+
+    Parameters
+    ----------
+    psi : (..., 3) array_like
+        CRVs, rad. Below ``t^2 = 1e-4`` a Taylor branch keeps full accuracy (the exact branch
+        sees a dummy angle there, so neither branch gives a NaN).
+
+    Returns
+    -------
+    a, b, c : (...) ndarray
+    """
+    psi = np.asarray(psi, dtype=float)
+    t2 = np.sum(psi * psi, axis=-1)
+    small = t2 < 1e-4
+    t2s = np.where(small, 1.0, t2)
+    th = np.sqrt(t2s)
+    sin_t = np.sin(th)
+    a = np.where(small, 1 - t2 / 6 + t2**2 / 120 - t2**3 / 5040, sin_t / th)
+    b = np.where(small, 0.5 - t2 / 24 + t2**2 / 720 - t2**3 / 40320, 2 * np.sin(th / 2) ** 2 / t2s)
+    c = np.where(small, 1 / 6 - t2 / 120 + t2**2 / 5040 - t2**3 / 362880, (th - sin_t) / (th * t2s))
+    return a, b, c
+
+
 def crv_to_matrix(psi: np.ndarray) -> np.ndarray:
     """Rotation matrices ``exp(skew(psi))`` of CRVs.
 
@@ -50,12 +77,8 @@ def crv_to_matrix(psi: np.ndarray) -> np.ndarray:
         Proper orthogonal matrices.
     """
     psi = np.asarray(psi, dtype=float)
-    t2 = np.sum(psi * psi, axis=-1)[..., None, None]
-    small = t2 < 1e-4
-    t2s = np.where(small, 1.0, t2)
-    th = np.sqrt(t2s)
-    a = np.where(small, 1 - t2 / 6 + t2**2 / 120 - t2**3 / 5040, np.sin(th) / th)
-    b = np.where(small, 0.5 - t2 / 24 + t2**2 / 720 - t2**3 / 40320, 2 * np.sin(th / 2) ** 2 / t2s)
+    a, b, _ = crv_coefficients(psi)
+    a, b = a[..., None, None], b[..., None, None]
     p = skew(psi)
     return np.eye(3) + a * p + b * (p @ p)
 

@@ -19,6 +19,7 @@ import warnings
 import numpy as np
 
 from .exceptions import LargeStrainWarning
+from .rotation import crv_coefficients
 
 __all__ = ["STRAIN_LIMIT", "section_strains", "check_strains", "element_turns"]
 
@@ -55,15 +56,8 @@ def element_turns(psi_elements: np.ndarray) -> np.ndarray:
 
 
 def _coefficients(psi: np.ndarray):
-    """Rodrigues coefficients a, b, c of ``structures._element._crv_coefficients``, (...)."""
-    t2 = np.sum(psi * psi, axis=-1)
-    small = t2 < 1e-4
-    t2s = np.where(small, 1.0, t2)
-    th = np.sqrt(t2s)
-    sin_t = np.sin(th)
-    a = np.where(small, 1 - t2 / 6 + t2**2 / 120 - t2**3 / 5040, sin_t / th)
-    b = np.where(small, 0.5 - t2 / 24 + t2**2 / 720 - t2**3 / 40320, 2 * np.sin(th / 2) ** 2 / t2s)
-    c = np.where(small, 1 / 6 - t2 / 120 + t2**2 / 5040 - t2**3 / 362880, (th - sin_t) / (th * t2s))
+    """Rodrigues coefficients a, b, c (``structures.rotation.crv_coefficients``), (..., 1) each."""
+    a, b, c = crv_coefficients(psi)
     return a[..., None], b[..., None], c[..., None]
 
 
