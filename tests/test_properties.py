@@ -335,7 +335,7 @@ _BEAMS: dict = {}
 
 def small_cantilever(element_nodes: int) -> st.Beam:
     """The 1 m cantilever of _beam_helpers, 3 two-node or 2 three-node elements, built once per
-    session (the assembler is cached on the beam, and building it compiles its functions)."""
+    run (the assembler is cached on the beam, and building it compiles its functions)."""
     if element_nodes not in _BEAMS:
         _BEAMS[element_nodes] = cantilever(3 if element_nodes == 2 else 2, element_nodes)
     return _BEAMS[element_nodes]
