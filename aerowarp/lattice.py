@@ -60,6 +60,13 @@ def ring_vertices(vertices: np.ndarray) -> np.ndarray:
     return rings
 
 
+def _panel_counts(m, n) -> tuple[int, int]:
+    """``(M, N)`` as ints, both at least 1 (the maps' argument check)."""
+    if int(m) != m or int(n) != n or m < 1 or n < 1:
+        raise ValueError(f"m and n must be positive integers, got {m} and {n}")
+    return int(m), int(n)
+
+
 def ring_vertex_map(m: int, n: int) -> sp.csr_matrix:
     """The vertex-to-ring-vertex map of one surface of M x N panels, as a sparse matrix.
 
@@ -77,9 +84,7 @@ def ring_vertex_map(m: int, n: int) -> sp.csr_matrix:
         trailing-edge ring line; ``R.T`` carries loads at the ring vertices back to the
         vertices with the same virtual work, ``(R x) . f = x . (R.T f)``.
     """
-    if int(m) != m or int(n) != n or m < 1 or n < 1:
-        raise ValueError(f"m and n must be positive integers, got {m} and {n}")
-    m, n = int(m), int(n)
+    m, n = _panel_counts(m, n)
     idx = np.arange((m + 1) * (n + 1)).reshape(m + 1, n + 1)
     rows = np.concatenate([idx[:-1], idx[:-1], idx[-1:], idx[-1:]], axis=None)
     cols = np.concatenate([idx[:-1], idx[1:], idx[-1:], idx[-2:-1]], axis=None)
@@ -124,9 +129,7 @@ def collocation_vertex_map(m: int, n: int) -> sp.csr_matrix:
         panels, columns vertices, both in flat (i, j) order.  Used for quantities interpolated
         from the vertices to the collocation points like the points themselves (velocities).
     """
-    if int(m) != m or int(n) != n or m < 1 or n < 1:
-        raise ValueError(f"m and n must be positive integers, got {m} and {n}")
-    m, n = int(m), int(n)
+    m, n = _panel_counts(m, n)
     idx = np.arange((m + 1) * (n + 1)).reshape(m + 1, n + 1)
     p = np.arange(m * n)
     rows, cols, vals = [], [], []
