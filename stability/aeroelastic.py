@@ -584,9 +584,9 @@ def _n_controls(controls: ControlGains | None) -> int:
 
 
 def _sensors(structure, settings) -> list:
-    """The (label, point gain) pairs of ``settings.sensors`` (none without settings)."""
+    """The (label, point gain, load gain) triples of ``settings.sensors`` (none without settings)."""
     points = () if settings is None else settings.sensors
-    return [(sensor_label(s), structure.point_gain(s)) for s in points]
+    return [(sensor_label(s), structure.point_gain(s), structure.load_gain(s)) for s in points]
 
 
 def _speed_scaling(n_inputs: int, n_modes: int, s: float, n_controls: int = 0):

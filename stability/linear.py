@@ -142,9 +142,35 @@ class ModalStructure:
             In [0, 1], from the root.
         """
         i, j, t = span_nodes(self.beam, span_fraction)
+        full = self._full_shapes()
+        return (1.0 - t) * full[6 * i:6 * i + 6] + t * full[6 * j:6 * j + 6]
+
+    def _full_shapes(self) -> np.ndarray:
         full = np.zeros((self.beam.n_dof, self.n_modes))
         full[self.beam.free_dofs] = self.shapes
-        return (1.0 - t) * full[6 * i:6 * i + 6] + t * full[6 * j:6 * j + 6]
+        return full
+
+    def load_gain(self, span_fraction: float) -> np.ndarray:
+        """(6, n_modes) change of the internal loads at ``span_fraction`` of the reference line
+        per modal coordinate (``structures.internal_loads``: axial, shear e2, shear e3 in N;
+        torsion, bending about e2 and e3 in N m; the equilibrium's deformed section frame), by
+        central differences of the nonlinear loads along each mode (steps of 1e-6 m or rad in
+        the mode's largest dof).
+
+        Parameters
+        ----------
+        span_fraction : float
+            In [0, 1], from the root.
+        """
+        full = self._full_shapes()
+        q0 = self.state.q
+        gain = np.zeros((6, self.n_modes))
+        for k in range(self.n_modes):
+            h = 1e-6 / max(float(np.abs(full[:, k]).max()), 1e-300)
+            plus = st.internal_loads(self.beam, q0 + h * full[:, k], span_fraction)[0]
+            minus = st.internal_loads(self.beam, q0 - h * full[:, k], span_fraction)[0]
+            gain[:, k] = (plus - minus) / (2.0 * h)
+        return gain
 
 
 def newmark_discrete(M: np.ndarray, C: np.ndarray, K: np.ndarray, dt: float):

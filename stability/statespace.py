@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
+import structures as st
+
 from .linear import ModalStructure, newmark_discrete
 
 __all__ = ["AeroelasticSystem", "couple", "select_signals", "sensor_label", "sensor_fraction"]
@@ -51,7 +53,7 @@ def sensor_fraction(name: str) -> float | None:
     name : str
         A signal name.
     """
-    match = re.fullmatch(r"(disp|rot|acc)_[xyz]@([0-9]+(?:p[0-9]+)?)%", name)
+    match = re.fullmatch(rf"((?:disp|rot|acc)_[xyz]|{'|'.join(st.INTERNAL_LOADS)})@([0-9]+(?:p[0-9]+)?)%", name)
     if not match:
         return None
     fraction = float(match.group(2).replace("p", ".")) / 100.0
@@ -141,9 +143,11 @@ def couple(structure: ModalStructure, aero_A: np.ndarray, aero_B: np.ndarray, ae
     frame: the elastic part through ``structure.root_stiffness``, the inertia of the elements at
     the clamp through ``structure.root_mass`` times the modal accelerations of the equations of
     motion), then by aerodynamic outputs named ``extra_outputs`` (hinge moments), passed
-    through with the coupled states. ``sensors``, pairs of a label and a (6, n) gain of a point's
-    displacement and rotation per modal coordinate (``ModalStructure.point_gain``), add their
-    displacements, rotations and accelerations (``disp_x@<label>`` .. ``acc_z@<label>``)."""
+    through with the coupled states. ``sensors``, triples of a label, a (6, n) gain of a point's
+    displacement and rotation per modal coordinate (``ModalStructure.point_gain``) and a (6, n)
+    gain of its internal loads (``ModalStructure.load_gain``), add their displacements,
+    rotations and accelerations (``disp_x@<label>`` .. ``acc_z@<label>``) and internal loads
+    (``axial@<label>`` .. ``bending_e3@<label>``, ``structures.INTERNAL_LOADS``)."""
     n = structure.n_modes
     Aa, Ba, Ca_all, Da_all = (np.asarray(m, dtype=float) for m in (aero_A, aero_B, aero_C, aero_D))
     na = Aa.shape[0]
@@ -190,12 +194,13 @@ def couple(structure: ModalStructure, aero_A: np.ndarray, aero_B: np.ndarray, ae
         Ds_q = Ds - np.hstack([structure.K, structure.C])
         acc_C = np.linalg.solve(structure.M, np.hstack([Ca, Ds_q]))
         acc_D = np.linalg.solve(structure.M, Ds_q @ Tg + Dg) if n_gust else np.zeros((n, 0))
-        for label, gain in sensors:
-            gain = np.asarray(gain, dtype=float)
-            C = np.vstack([C, gain[:3] @ C_eta, gain[3:] @ C_eta, gain[:3] @ acc_C])
-            D = np.vstack([D, gain[:3] @ Tg[:n], gain[3:] @ Tg[:n], gain[:3] @ acc_D] if n_gust
-                          else [D, np.zeros((9, 0))])
+        for label, gain, loads in sensors:
+            gain, loads = np.asarray(gain, dtype=float), np.asarray(loads, dtype=float)
+            C = np.vstack([C, gain[:3] @ C_eta, gain[3:] @ C_eta, gain[:3] @ acc_C, loads @ C_eta])
+            D = np.vstack([D, gain[:3] @ Tg[:n], gain[3:] @ Tg[:n], gain[:3] @ acc_D, loads @ Tg[:n]]
+                          if n_gust else [D, np.zeros((15, 0))])
             outputs += [f"{kind}_{axis}@{label}" for kind in ("disp", "rot", "acc") for axis in "xyz"]
+            outputs += [f"{name}@{label}" for name in st.INTERNAL_LOADS]
     if n_extra:
         rows = slice(n + n_root, n + n_root + n_extra)
         Ds_x, Dg_x = Da_all[rows, : 2 * n], Da_all[rows, 2 * n:]

@@ -195,6 +195,19 @@ class StaticEquilibrium:
 
         return float(incidence(self.beam_state.C_GB) - incidence(self.beam.frames))
 
+    def internal_loads(self, span_fraction) -> dict:
+        """The internal loads at ``span_fraction`` of the reference line (``structures.internal_loads``):
+        ``axial``, ``shear_e2``, ``shear_e3`` (N) and ``torsion``, ``bending_e2``, ``bending_e3``
+        (N m) in the deformed section frame, what the outboard part puts on the inboard one (a
+        lifting wing has a negative ``bending_e2``, a positive ``shear_e3``).
+
+        Parameters
+        ----------
+        span_fraction : float
+            In [0, 1], from the root.
+        """
+        return dict(zip(st.INTERNAL_LOADS, st.internal_loads(self.beam, self.beam_state.q, span_fraction)[0]))
+
     def hinge_moment(self, name: str) -> float:
         """Aerodynamic moment of a control surface about its hinge line, N m, positive in the
         sense of a positive deflection (trailing edge down; a lifting surface has a negative

@@ -754,6 +754,21 @@ class TimeHistory:
         """The FlightCondition of the run (the equilibrium's)."""
         return self.equilibrium.condition
 
+    def internal_loads(self, span_fraction) -> dict:
+        """The internal loads at ``span_fraction`` of the reference line at every output step
+        (``structures.internal_loads``; see ``StaticEquilibrium.internal_loads``): ``axial``,
+        ``shear_e2``, ``shear_e3`` (N), ``torsion``, ``bending_e2``, ``bending_e3`` (N m), (n_t,)
+        each, in the deformed section frame.
+
+        Parameters
+        ----------
+        span_fraction : float
+            In [0, 1], from the root.
+        """
+        beam = self.equilibrium.beam
+        loads = np.array([st.internal_loads(beam, s.q, span_fraction)[0] for s in self.beam_states])
+        return dict(zip(st.INTERNAL_LOADS, loads.T))
+
     @property
     def root_shear(self) -> np.ndarray:
         """(n_t,) N: vertical (z, G) component of ``root_force``."""
@@ -1036,7 +1051,7 @@ class _FeedbackLoop:
         unknown = [n for n, f in self.points.items() if f is None]
         if unknown:
             raise ValueError(f"controller inputs {unknown} are not outputs of the wing's run ({', '.join(measured)}, "
-                             f"or sensors such as disp_z@50%, rot_x@100%, acc_z@100%)")
+                             f"or sensors such as disp_z@50%, rot_x@100%, acc_z@100%, bending_e2@25%)")
         unknown = [n for n in self.outputs if n not in surfaces]
         if unknown:
             raise ValueError(f"controller outputs {unknown} are not the wing's control surfaces "
@@ -1057,7 +1072,11 @@ class _FeedbackLoop:
             values.update({f"hinge_{k}": v for k, v in stepper.hinge_moments(forces).items()})
         state = stepper.beam_state
         for name, fraction in self.points.items():
-            kind, axis = name.split("@")[0].split("_")
+            signal = name.split("@")[0]
+            if signal in st.INTERNAL_LOADS:
+                values[name] = float(st.internal_loads(stepper.beam, state.q, fraction)[0, st.INTERNAL_LOADS.index(signal)])
+                continue
+            kind, axis = signal.split("_")
             i, j, t = span_nodes(stepper.beam, fraction)
             block = {"disp": state.q, "rot": state.q, "acc": state.qdd}[kind]
             offset = 3 if kind == "rot" else 0

@@ -16,13 +16,13 @@ from .sections import (NASTRAN_TO_B, SLOTS_4X4, SLOTS_6X6, LumpedMass, Section, 
 from .state import BeamState
 from .pazy import pazy_beam
 from .static import solve_static
-from .strains import STRAIN_LIMIT, check_strains, section_strains
+from .strains import INTERNAL_LOADS, STRAIN_LIMIT, check_strains, internal_loads, section_strains
 
 __all__ = [
     "Assembled", "Assembler", "assembler",
     "Beam", "BeamState", "GeneralizedAlpha", "mechanical_energy", "Loads", "LumpedMass",
     "ConvergenceError", "EvaluationError", "LargeStrainWarning", "ShapeError", "SingularMatrixError",
-    "STRAIN_LIMIT", "check_strains", "section_strains",
+    "STRAIN_LIMIT", "check_strains", "section_strains", "INTERNAL_LOADS", "internal_loads",
     "Modes", "classify", "eigenmodes", "linear_matrices", "mac", "modes", "track", "pazy_beam",
     "section_mass", "section_stiffness", "Section", "lumped_mass_from_frame", "NASTRAN_TO_B", "SLOTS_4X4",
     "SLOTS_6X6", "solve_static", "shape_functions",

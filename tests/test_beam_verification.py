@@ -491,6 +491,51 @@ def test_section_strains_give_the_element_strain_energy(element_nodes):
     np.testing.assert_array_equal(st.section_strains(beam, np.zeros(beam.n_dof)), 0.0)
 
 
+@pytest.mark.parametrize("element_nodes, order", [(2, 2), (3, 3)])
+def test_internal_loads_balance_the_tip_loads_at_large_deflection(element_nodes, order):
+    """The stress resultants at points of a cantilever under a tip force and moment against the
+    equilibrium of the part outboard of each point in the deformed geometry: the force is the
+    tip force (to round-off: no load acts inside the elements), the moment ``M_tip + (x_tip -
+    x_s) x P`` converges with the mesh (measured: 2-node 9.3e-4, 2.4e-4, 6.1e-5 at 4, 8, 16
+    elements, second order; 3-node 3.5e-5, 4.6e-6, 5.6e-7, third order)."""
+    P, M_tip = np.array([0.3, 0.5, 2.0]), np.array([1.0, 2.0, 0.5])
+    fractions = np.array([0.0, 0.3, 0.5, 0.83, 1.0])
+    errors = []
+    for n_elements in (4, 8, 16):
+        beam = st.Beam.uniform(length=1.0, n_elements=n_elements, EA=1e4, GA=5e3, GJ=2.0, EI_flap=3.0,
+                               EI_edge=7.0, element_nodes=element_nodes)
+        state = st.solve_static(beam, tip_force=P, tip_moment=M_tip)
+        loads = st.internal_loads(beam, state.q, fractions)
+        nodes = beam.nodes + state.q.reshape(-1, 6)[:, :3]
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(beam.nodes, axis=0), axis=1))])
+        np.testing.assert_allclose(np.linalg.norm(loads[:, :3], axis=1), np.linalg.norm(P), rtol=1e-10)
+        worst = 0.0
+        for fraction, load in zip(fractions, loads):
+            x_s = np.array([np.interp(fraction * arc[-1], arc, nodes[:, k]) for k in range(3)])
+            moment = M_tip + np.cross(nodes[-1] - x_s, P)
+            worst = max(worst, abs(np.linalg.norm(load[3:]) / np.linalg.norm(moment) - 1))
+        errors.append(worst)
+    assert errors[-1] < (1e-4 if order == 2 else 1e-6)
+    assert errors[0] / errors[1] > 0.8 * 2**order and errors[1] / errors[2] > 0.8 * 2**order
+
+
+def test_internal_loads_signs_and_bad_input():
+    """A small upward tip force on a beam along +y (e2 = -x, e3 = z): the shear along e3 is the
+    force, the bending moment about e2 is -(L - s) P (a positive curvature about e2 bends the tip
+    down), the tip's moment zero."""
+    beam = st.Beam.uniform(length=1.0, n_elements=4, EA=1e6, GA=5e5, GJ=2.0, EI_flap=3.0, EI_edge=7.0,
+                           element_nodes=2)
+    state = st.solve_static(beam, tip_force=[0.0, 0.0, 1e-3])
+    loads = st.internal_loads(beam, state.q, [0.0, 0.5, 1.0])
+    np.testing.assert_allclose(loads[:, 2], 1e-3, rtol=1e-6)
+    np.testing.assert_allclose(loads[:, 4], [-1e-3, -0.5e-3, 0.0], rtol=1e-5, atol=1e-12)
+    assert st.INTERNAL_LOADS[2] == "shear_e3" and st.INTERNAL_LOADS[4] == "bending_e2"
+    with pytest.raises(ValueError, match="span_fractions must be in"):
+        st.internal_loads(beam, state.q, 1.2)
+    with pytest.raises(ValueError, match="q must have shape"):
+        st.internal_loads(beam, state.q[:-1], 0.5)
+
+
 def test_large_axial_strain_warns_and_large_curvature_does_not():
     beam = st.Beam.uniform(length=1.0, n_elements=2, EA=1e4, GA=1e4, GJ=1.0, EI_flap=1.0, EI_edge=1.0)
     with pytest.warns(st.LargeStrainWarning, match=r"axial strain 0\.1 in element \d exceeds STRAIN_LIMIT = 0\.05"):

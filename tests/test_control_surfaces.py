@@ -194,6 +194,55 @@ def test_linear_control_inputs_match_the_nonlinear_statics(aileron_wing):
         assert linear == pytest.approx(value, rel=0.03), name
 
 
+@pytest.mark.slow
+def test_internal_load_outputs_match_the_nonlinear_statics(aileron_wing):
+    """The linear model's internal-load outputs (the mode-displacement method: the loads of the
+    modal deflections) per radian of aileron against the nonlinear statics' central differences
+    of ``StaticEquilibrium.internal_loads``. The loads are local: they converge with the modes
+    (the torsion at 40 %, inside the aileron's span, is 28 % off with 8 modes and 0.03 % with
+    24, measured on a 6 x 16 lattice); with 24 modes what is left is the wake's 1-2 % (see
+    the test above)."""
+    step = 0.5
+    eqs = [stability.static_equilibrium(aileron_wing, 30.0, alpha_deg=3.0, controls={"aileron": d})
+           for d in (step, -step)]
+    per_rad = 2 * np.radians(step)
+    lm = stability.linear_model(aileron_wing, 30.0, alpha_deg=3.0, n_modes=24, sensors=(0.25, 0.4))
+    names = ["shear_e3@25%", "bending_e2@25%", "torsion@40%", "bending_e2@40%"]
+    plant = lm.statespace(inputs=["aileron"], outputs=names)
+    A, B, C, D = (np.asarray(m) for m in (plant.A, plant.B, plant.C, plant.D))
+    steady = (C @ np.linalg.solve(np.eye(A.shape[0]) - A, B) + D)[:, 0]
+    for name, linear in zip(names, steady):
+        kind, label = name.split("@")
+        fraction = float(label[:-1]) / 100
+        nonlinear = (eqs[0].internal_loads(fraction)[kind] - eqs[1].internal_loads(fraction)[kind]) / per_rad
+        assert linear == pytest.approx(nonlinear, rel=0.03), name
+    # the equilibrium's loads at the root balance the clamp's reaction (the beam's convention is
+    # the outboard part's load on the inboard one, the reaction the clamp's on the beam; e2 is
+    # -x at the pitched root to first order): within the root node's own load
+    root = eqs[0].internal_loads(0.0)
+    assert root["bending_e2"] == pytest.approx(eqs[0].root_moment[0], rel=0.01)
+
+
+def test_a_controller_measures_internal_loads():
+    """A controller with one sample of memory, u[k+1] = g y[k], fed an internal load: the
+    deflections it commands are the run's own internal loads (TimeHistory.internal_loads) times
+    the gain, one step later."""
+    import control
+
+    wing = stability.cases.pazy(n_chord=4, n_span=16).replace(
+        control_surfaces=(ControlSurface("aileron", (0.3, 0.5), 0.75),))
+    gust = aerowarp.OneMinusCosineGust(length=0.5, amplitude=0.3)
+    dt = stability.gust_response(wing, 30.0, 1.225, 3.0, gust, 1e-3).dt        # the run's step
+    gain = 1e-3     # rad per N m
+    controller = control.ss([[0.0]], [[1.0]], [[gain]], [[0.0]], dt, inputs=["bending_e2@25%"],
+                            outputs=["aileron"])
+    hist = stability.gust_response(wing, 30.0, 1.225, 3.0, gust, 20 * dt, controller=controller)
+    measured = hist.internal_loads(0.25)["bending_e2"]
+    expected = np.degrees(gain * (measured[:-1] - measured[0]))
+    assert np.abs(expected).max() > 1e-4                        # deg: the gust moved the wing
+    np.testing.assert_allclose(hist.deflections_deg["aileron"][1:], expected, rtol=1e-10, atol=1e-12)
+
+
 def test_signal_selection_and_the_rate_from_the_deflections(aileron_wing):
     lm = stability.linear_model(aileron_wing, 30.0, alpha_deg=0.0, deformed=False, n_modes=4,
                                 rom_tol=None, gust_tol=None)
@@ -339,6 +388,8 @@ def test_sensor_outputs_displacement_rotation_and_acceleration():
     for label in ("50%", "100%"):
         for kind in ("disp", "rot", "acc"):
             assert all(f"{kind}_{axis}@{label}" in names for axis in "xyz")
+        assert all(f"{load}@{label}" in names for load in ("axial", "shear_e2", "shear_e3", "torsion",
+                                                          "bending_e2", "bending_e3"))
     # a gust response: the tip sensor is the tip output, and the accelerations are those of the
     # trapezoidal rule, (x[k+1] - 2 x[k] + x[k-1]) / dt^2 = (a[k+1] + 2 a[k] + a[k-1]) / 4
     n, dt = 200, system.dt
