@@ -199,10 +199,13 @@ class Linearised:
 
     @property
     def input_names(self) -> list:
-        """The coupled system's exogenous inputs: each surface's deflection (rad) and its rate
-        (rad/s, ``<name>_rate``), then ``gust_w``."""
+        """The coupled system's exogenous inputs: each surface's deflection (rad) and the root
+        pitch (rad, with ``root_pitch``), their rates (rad/s, ``<name>_rate``), ``gust_w``, then
+        the accelerations (rad/s^2) of the surfaces with inertia (``<name>_acc``) and of the
+        root pitch (``root_pitch_acc``)."""
         names = [] if self.controls is None else list(self.controls.names)
-        return names + [f"{n}_rate" for n in names] + ["gust_w"]
+        accelerations = [] if self.controls is None else list(self.controls.accelerations)
+        return names + [f"{n}_rate" for n in names] + ["gust_w"] + accelerations
 
     @property
     def n_controls(self) -> int:
@@ -255,8 +258,9 @@ def linearise(model: AeroelasticModel, condition: FlightCondition, settings: Lin
     strips = model.strips_for(condition)
     structure = ModalStructure.build(model.beam, state, strips, ring_forces, n_modes=n_modes,
                                      damping_ratio=settings.damping_ratio)
-    controls = (ControlGains.build(wing, strips, state, structure, ring_forces) if wing.control_surfaces
-                else None)
+    controls = (ControlGains.build(wing, strips, state, structure, ring_forces, settings.root_pitch,
+                                   model.extra_loads(condition).gravity)
+                if wing.control_surfaces or settings.root_pitch else None)
     t3a = time.perf_counter()
     n_v = structure.vertex_gain.shape[0] // 3
     reference = np.array(lattice.surfaces[0][0, 0], dtype=float)
@@ -282,6 +286,7 @@ def _project_with_controls(lin, structure: ModalStructure, controls: ControlGain
     terms of the steady loads added to the feedthrough (see :class:`ControlGains`)."""
     n, m = structure.n_modes, controls.n_controls
     moving = np.hstack([structure.vertex_gain, controls.vertex])
+    # the moving inputs: the surfaces' deflections, then the root pitch's rigid turn
     out = np.vstack([structure.ring_force_gain, structure.root_force_gain, controls.hinge_force_gain])
     natural = lin.project((moving, moving, gust_maps), out)
     # natural column order [eta, delta, eta', delta', gust] -> [eta, eta', delta, delta', gust]
@@ -289,9 +294,11 @@ def _project_with_controls(lin, structure: ModalStructure, controls: ControlGain
     order = np.r_[0:n, n + m:2 * n + m, n:n + m, 2 * n + m:2 * n + 2 * m, 2 * (n + m):p]
     Dn = natural.D_natural[:, order].copy()
     Dn[:n, 2 * n:2 * n + m] += controls.modal_force
-    hinge = slice(n + 6, n + 6 + m)
+    hinge = slice(n + 6, n + 6 + controls.n_hinges)
     Dn[hinge, :n] += controls.hinge_modal
     Dn[hinge, 2 * n:2 * n + m] += controls.hinge_deflection
+    if controls.pitch is not None:          # the clamp's share of the turned steady forces
+        Dn[n:n + 6, 2 * n + m - 1] += controls.pitch.root_force
     return aerowarp.LinearSystem(natural.A, natural.B_natural[:, order], natural.C, Dn, natural.dt)
 
 
@@ -317,6 +324,9 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
     n_controls = stage.n_controls
     names = stage.input_names
     hinge_names = [] if stage.controls is None else stage.controls.hinge_names
+    n_hinges = len(hinge_names)
+    pitch = _pitch(stage.controls)
+    accelerations = _accelerations(stage.controls)
     sensors = _sensors(structure, settings)
     t3 = time.perf_counter()
     semichord = 0.5 * float(np.mean(stage.model.wing.chord))
@@ -338,8 +348,10 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
     def coupled(r, scale: float = 1.0):
         start = time.perf_counter()
         system_ = (couple(structure, r.A, r.B, r.C, r.D, r.dt, n_gust=r.B.shape[1] - 2 * n_modes,
-                          gust_names=names, extra_outputs=hinge_names, sensors=sensors) if scale == 1.0
-                   else _rescale(structure, r, scale, names, n_controls, hinge_names, sensors))
+                          gust_names=names, extra_outputs=hinge_names, sensors=sensors, pitch=pitch,
+                          accelerations=accelerations)
+                   if scale == 1.0 else _rescale(structure, r, scale, names, n_controls, hinge_names, sensors,
+                                                 pitch, accelerations))
         spent["coupling"] += time.perf_counter() - start
         return system_
 
@@ -371,7 +383,7 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
                  + [(c, None) for c in range(first + 2 * n_controls, projected.B.shape[1])])
     # the response check holds the outputs that drive the structure and the root loads; the
     # hinge moments, local to the surfaces' panels, are reported with their own error
-    checked_rows = slice(0, projected.C.shape[0] - n_controls)
+    checked_rows = slice(0, projected.C.shape[0] - n_hinges)
     checks = _gust_check_points(structure, projected.dt) if exogenous and gust_tol is not None else None
     # an undeformed model serving a range of speeds (rescaled) is checked across it too
     others = []
@@ -442,7 +454,7 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
         # level of steady gain
         gain = np.abs(rom.frequency_response(1.0) * weights).max(axis=1)
         out_weights = np.ones(rom.C.shape[0])
-        hinges = [slice(n_modes + 6 + j, n_modes + 7 + j) for j in range(n_controls)]
+        hinges = [slice(n_modes + 6 + j, n_modes + 7 + j) for j in range(n_hinges)]
         for rows in (slice(n_modes, n_modes + 3), slice(n_modes + 3, n_modes + 6), *hinges):
             if gain[rows].size:
                 out_weights[rows] = gain[:n_modes].max() / max(gain[rows].max(), 1e-300)
@@ -576,11 +588,19 @@ def rescaled(model: LinearModel, velocity: float) -> AeroelasticSystem:
     controls = model.controls
     return _rescale(model.structure, model.rom, float(velocity) / model.velocity, model.system.inputs,
                     _n_controls(controls), [] if controls is None else controls.hinge_names,
-                    _sensors(model.structure, model.settings))
+                    _sensors(model.structure, model.settings), _pitch(controls), _accelerations(controls))
 
 
 def _n_controls(controls: ControlGains | None) -> int:
     return 0 if controls is None else controls.n_controls
+
+
+def _pitch(controls: ControlGains | None):
+    return None if controls is None else controls.pitch
+
+
+def _accelerations(controls: ControlGains | None):
+    return None if controls is None else (controls.acceleration_modal, controls.acceleration_root)
 
 
 def _sensors(structure, settings) -> list:
@@ -602,13 +622,14 @@ def _speed_scaling(n_inputs: int, n_modes: int, s: float, n_controls: int = 0):
 
 
 def _rescale(structure, rom, s: float, gust_names, n_controls: int = 0, extra_outputs=(),
-             sensors=()) -> AeroelasticSystem:
-    """The coupled system of a reduced undeformed-wing model at ``s`` times its speed."""
+             sensors=(), pitch=None, accelerations=None) -> AeroelasticSystem:
+    """The coupled system of a reduced undeformed-wing model at ``s`` times its speed (the root
+    pitch's structural terms do not depend on the speed)."""
     n = structure.n_modes
     col, dcol = _speed_scaling(rom.B.shape[1], n, s, n_controls)
     return couple(structure, rom.A, rom.B * col, s * rom.C, rom.D * dcol, rom.dt / s,
                   n_gust=rom.B.shape[1] - 2 * n, gust_names=gust_names, extra_outputs=extra_outputs,
-                  sensors=sensors)
+                  sensors=sensors, pitch=pitch, accelerations=accelerations)
 
 
 class _RescaledAero:
@@ -642,8 +663,9 @@ def linear_system(wing, velocity: float, density: float = 1.225, alpha_deg: floa
     """The coupled linear aeroelastic system as a ``control.StateSpace`` (discrete time at the
     aerodynamic step ``dt``, or continuous with ``continuous=True``).
 
-    Inputs: each control surface's deflection ``<name>`` (rad, trailing edge down) and its rate
-    ``<name>_rate`` (rad/s), then ``gust_w``, the vertical gust velocity (m/s) at the root's
+    Inputs: each control surface's deflection ``<name>`` (rad, trailing edge down) and the root
+    pitch ``root_pitch`` (rad, nose up; with ``root_pitch=True``, or when ``inputs`` name it),
+    their rates ``<name>_rate`` (rad/s), then ``gust_w``, the vertical gust velocity (m/s) at the root's
     leading edge (the lattice's vertex (0, 0), ``LinearModel.gust_reference``), convected
     downstream at the free-stream speed: a vertex at ``x`` sees it ``(x - x_ref) / V`` later
     (with ``convected_gust=False``, at once). Outputs: the modal coordinates ``eta0..``, the
@@ -651,8 +673,9 @@ def linear_system(wing, velocity: float, density: float = 1.225, alpha_deg: floa
     (changes from the equilibrium: N, N m about the root, G) and each surface's hinge moment
     ``hinge_<name>`` (N m, positive in the deflection's sense). See :func:`linear_model`.
 
-    A surface chosen in ``inputs`` without its rate takes the rate from its deflections (a
-    backward difference, one more state: :func:`~stability.statespace.select_signals`).
+    (and last, with the root pitch, ``root_pitch_acc`` in rad/s^2). A surface or the pitch
+    chosen in ``inputs`` without its rate (and acceleration) takes them from its deflections
+    (backward differences, one or two more states: :func:`~stability.statespace.select_signals`).
     ``continuous=True`` maps the discrete model by the inverse Tustin transform
     (:func:`stability.timebase.to_continuous`; its pure delays become fast real poles at
     ``-2/dt``); design discrete controllers with ``control.dlqr`` on the discrete model, or
@@ -678,4 +701,7 @@ def linear_system(wing, velocity: float, density: float = 1.225, alpha_deg: floa
         The other arguments of :func:`linear_model` (``deformed``, ``gravity``, ``equilibrium``,
         ``device``, ``settings``, ``controls`` and the :class:`~stability.LinearSettings` fields).
     """
+    names = [inputs] if isinstance(inputs, str) else list(inputs or [])
+    if any(n.startswith("root_pitch") for n in names):
+        options.setdefault("root_pitch", True)
     return linear_model(wing, velocity, density, alpha_deg, **options).statespace(inputs, outputs, continuous)

@@ -39,12 +39,24 @@ class ControlSurface:
         part of the chord aft of it.
     max_deflection_deg : float
         The largest deflection a solve accepts, deg (either sign); beyond it a ValueError.
+    mass : float
+        The surface's mass, kg (0: massless). Its mass belongs to the wing's mass data (the
+        beam's sections); ``mass``, ``cg`` and ``inertia`` say how it moves with the deflection:
+        a surface turning with an angular acceleration puts its inertia loads on the beam (the
+        linear models' input ``<name>_acc``, the time march's second backward difference).
+    cg : float
+        Its centre of mass, m aft of the hinge line (negative: forward, a mass-balanced surface).
+    inertia : float
+        Its moment of inertia about the hinge line, kg m^2 (at least ``mass * cg**2``).
     """
 
     name: str
     span: tuple
     hinge: float
     max_deflection_deg: float = 30.0
+    mass: float = 0.0
+    cg: float = 0.0
+    inertia: float = 0.0
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name.isidentifier() or self.name == "gust_w":
@@ -65,9 +77,26 @@ class ControlSurface:
         if not (np.isfinite(limit) and 0.0 < limit <= 90.0):
             raise ValueError(f"ControlSurface {self.name!r}: max_deflection_deg must be in (0, 90], "
                              f"got {self.max_deflection_deg!r}")
+        mass, cg, inertia = (float(v) for v in (self.mass, self.cg, self.inertia))
+        if not (np.isfinite(mass) and mass >= 0.0):
+            raise ValueError(f"ControlSurface {self.name!r}: mass must be >= 0 kg, got {self.mass!r}")
+        if not np.isfinite(cg):
+            raise ValueError(f"ControlSurface {self.name!r}: cg must be finite (m aft of the hinge), got {self.cg!r}")
+        if not (np.isfinite(inertia) and inertia >= mass * cg * cg * (1 - 1e-12)):
+            raise ValueError(f"ControlSurface {self.name!r}: inertia about the hinge must be at least mass * cg^2 = "
+                             f"{mass * cg * cg:.4g} kg m^2 (the parallel-axis term), got {self.inertia!r}")
+        object.__setattr__(self, "mass", mass)
+        object.__setattr__(self, "cg", cg)
+        object.__setattr__(self, "inertia", inertia)
         object.__setattr__(self, "span", (y0, y1))
         object.__setattr__(self, "hinge", hinge)
         object.__setattr__(self, "max_deflection_deg", limit)
+
+
+    @property
+    def has_inertia(self) -> bool:
+        """Whether its motion loads the beam (a mass or an inertia given)."""
+        return self.mass > 0.0 or self.inertia > 0.0
 
 
 def check_surfaces(surfaces, semi_span: float) -> tuple:

@@ -349,6 +349,37 @@ class StripMap:
         out[-2] += before * f[-1]
         return out
 
+    def inertia_forces(self, state: st.BeamState | None, hinge: int, static_moment, inertia) -> np.ndarray:
+        """The inertia loads a surface turning with a unit angular acceleration (1 rad/s^2) puts
+        on the wing, as forces (n_chord+1, n_span+1, 3) N, G, at its hinge and trailing-edge
+        vertices: at each station a force ``-static_moment`` along ``e1 x u`` (``u`` the unit
+        vector from the hinge to the trailing edge, in the turned section) and a moment
+        ``-inertia`` about the hinge line, shared by two forces along ``e1 x u``. Rigid strips
+        carry them to the beam as the force and the moment themselves. The surface's rate
+        squared (its centripetal load) is left out.
+
+        Parameters
+        ----------
+        state : structures.BeamState or None
+            A configuration of ``beam``; None: undeformed.
+        hinge : int
+            The hinge's chordwise vertex index.
+        static_moment, inertia : (n_span + 1,) array_like
+            Per station, kg m and kg m^2 (``WingModel.surface_inertia``).
+        """
+        arm = self.offsets_B[-1] - self.offsets_B[hinge]                   # (n_s, 3), B
+        length = np.linalg.norm(arm, axis=1)
+        u = arm / np.where(length > 0, length, 1.0)[:, None]
+        normal_B = np.stack([np.zeros_like(u[:, 0]), -u[:, 2], u[:, 1]], axis=1)    # e1 x u
+        _, frames = self.stations(state)
+        normal = np.einsum("sab,sb->sa", frames, normal_B)
+        static_moment, inertia = (np.asarray(v, dtype=float) for v in (static_moment, inertia))
+        trailing = np.divide(-inertia, length, out=np.zeros_like(length), where=length > 0)
+        out = np.zeros(self.offsets_B.shape)
+        out[hinge] = (-static_moment - trailing)[:, None] * normal
+        out[-1] += trailing[:, None] * normal
+        return out
+
     def generalized_forces(self, state: st.BeamState | None, vertex_forces: np.ndarray) -> np.ndarray:
         """Generalised forces (n_dof,) of forces (n_chord+1, n_span+1, 3) N, G, at the lattice vertices.
 

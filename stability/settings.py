@@ -108,7 +108,14 @@ class LinearSettings:
         rotation ``rot_x@<s>`` .. (rad, small rotation vector, G) and the acceleration
         ``acc_x@<s>`` .. (m/s^2, G) of the reference line, ``<s>`` the percentage of the span
         with ``p`` for a decimal point (0.5: ``disp_z@50%``, 0.375: ``disp_z@37p5%``); between
-        nodes, the nodes' values interpolated in arc length.
+        nodes, the nodes' values interpolated in arc length; and the internal loads
+        ``axial@<s>`` .. ``bending_e3@<s>`` (N, N m, deformed section frame:
+        ``structures.internal_loads``).
+    root_pitch : bool
+        The root pitch as an actuation: inputs ``root_pitch`` (rad, nose up, about +y at the
+        root, as the tunnel mount), ``root_pitch_rate`` (rad/s) and ``root_pitch_acc``
+        (rad/s^2) (see :class:`~stability.linear.RootPitch`). ``linear_system`` turns it on when
+        its ``inputs`` name it.
     """
 
     n_modes: int = 16
@@ -123,6 +130,7 @@ class LinearSettings:
     balance_tol: float | None = 1e-6
     convected_gust: bool = True
     sensors: tuple = ()
+    root_pitch: bool = False
 
     def __post_init__(self):
         _count("n_modes", self.n_modes, 1)
@@ -132,6 +140,8 @@ class LinearSettings:
         if len(set(f"{s:g}" for s in sensors)) != len(sensors):
             raise ValueError(f"sensors must be distinct, got {self.sensors!r}")
         object.__setattr__(self, "sensors", tuple(float(s) for s in sensors))
+        if not isinstance(self.root_pitch, (bool, np.bool_)):
+            raise TypeError(f"root_pitch must be True or False, got {self.root_pitch!r}")
         if self.krylov_order is not None:
             _count("krylov_order", self.krylov_order, 1)
         if self.krylov_frequencies is not None:

@@ -27,6 +27,7 @@ import scipy.linalg as sla
 import structures as st
 
 from .linear import ModalStructure, newmark_discrete
+from .mapping import span_nodes
 
 __all__ = ["AeroelasticSystem", "couple", "select_signals", "sensor_label", "sensor_fraction"]
 
@@ -134,7 +135,7 @@ class AeroelasticSystem:
 
 def couple(structure: ModalStructure, aero_A: np.ndarray, aero_B: np.ndarray, aero_C: np.ndarray,
            aero_D: np.ndarray, dt: float, n_gust: int = 0, gust_names=None,
-           extra_outputs=(), sensors=()) -> AeroelasticSystem:
+           extra_outputs=(), sensors=(), pitch=None, accelerations=None) -> AeroelasticSystem:
     """Couple a modal structure with a discrete aero model whose inputs are ``[eta (n), eta' (n),
     exogenous (n_gust)]`` (the exogenous inputs: control deflections and rates, the gust) and
     whose outputs are the ``n`` modal forces (see the module docstring), optionally followed by
@@ -147,7 +148,14 @@ def couple(structure: ModalStructure, aero_A: np.ndarray, aero_B: np.ndarray, ae
     displacement and rotation per modal coordinate (``ModalStructure.point_gain``) and a (6, n)
     gain of its internal loads (``ModalStructure.load_gain``), add their displacements,
     rotations and accelerations (``disp_x@<label>`` .. ``acc_z@<label>``) and internal loads
-    (``axial@<label>`` .. ``bending_e3@<label>``, ``structures.INTERNAL_LOADS``)."""
+    (``axial@<label>`` .. ``bending_e3@<label>``, ``structures.INTERNAL_LOADS``).
+
+    ``accelerations``, a pair of (n, k) modal forces and (6, k) clamp reactions per unit of k
+    acceleration inputs (surfaces' and the root pitch's, rad/s^2), adds those inputs after the
+    others (they have no aerodynamics of their own: the inertia loads). ``pitch`` (a
+    :class:`~stability.linear.RootPitch`), with the root pitch the last deflection among the
+    exogenous inputs (its rate the last rate, its acceleration the last input), adds the turned
+    gravity and the rigid rotation of the G-frame outputs (tip, root reaction, sensors)."""
     n = structure.n_modes
     Aa, Ba, Ca_all, Da_all = (np.asarray(m, dtype=float) for m in (aero_A, aero_B, aero_C, aero_D))
     na = Aa.shape[0]
@@ -157,6 +165,12 @@ def couple(structure: ModalStructure, aero_A: np.ndarray, aero_B: np.ndarray, ae
             or Da_all.shape != (n + n_root + n_extra, 2 * n + n_gust)):
         raise ValueError(f"aero model shapes {Ba.shape}, {Ca_all.shape}, {Da_all.shape} do not fit "
                          f"{n} modes and {n_gust} gust inputs")
+    theta = _pitch_column(n_gust)
+    if accelerations is not None and accelerations[0].shape[1]:
+        Ba, Da_all = _with_accelerations(accelerations, n, n_root, Ba, Da_all)
+        n_gust += accelerations[0].shape[1]
+    if pitch is not None:
+        Da_all = _with_turned_gravity(pitch, n, n_root, Da_all, theta)
     Ca, Da = Ca_all[:n], Da_all[:n]
     Bs, Bg = Ba[:, : 2 * n], Ba[:, 2 * n:]
     Ds, Dg = Da[:, : 2 * n], Da[:, 2 * n:]
@@ -207,10 +221,77 @@ def couple(structure: ModalStructure, aero_A: np.ndarray, aero_B: np.ndarray, ae
         C = np.vstack([C, np.hstack([Ca_all[rows], Ds_x])])
         D = np.vstack([D, Ds_x @ Tg + Dg_x if n_gust else np.zeros((n_extra, 0))])
         outputs += list(extra_outputs)
+    if pitch is not None:
+        D = _pitch_rigid_outputs(pitch, D, outputs, theta, n_gust - 1)
     inputs = list(gust_names or [f"gust{i}" for i in range(n_gust)])
     states = ([f"aero{i}" for i in range(na)] + [f"eta{i}" for i in range(n)]
               + [f"eta_dot{i}" for i in range(n)])
     return AeroelasticSystem(A, B, C, D, float(dt), inputs, outputs, states, na, structure, Ca_all, Da_all)
+
+
+def _with_accelerations(accelerations, n: int, n_root: int, Ba, Da_all):
+    """The aerodynamic model's B and D with the acceleration inputs after the others: no
+    aerodynamics (zero columns of B), their inertia loads on the modal forces and at the clamp."""
+    modal, root = accelerations
+    k = modal.shape[1]
+    Ba = np.hstack([Ba, np.zeros((Ba.shape[0], k))])
+    Da_all = np.hstack([Da_all, np.zeros((Da_all.shape[0], k))])
+    Da_all[:n, -k:] += modal
+    if n_root:
+        Da_all[n:n + 6, -k:] += root
+    return Ba, Da_all
+
+
+def _with_turned_gravity(pitch, n: int, n_root: int, Da_all, theta: int):
+    """D with gravity turned by the root pitch (its column ``theta`` among the exogenous inputs)."""
+    Da_all = Da_all.copy()
+    Da_all[:n, 2 * n + theta] += pitch.gravity_modal
+    if n_root:
+        Da_all[n:n + 6, 2 * n + theta] += pitch.gravity_root
+    return Da_all
+
+
+def _pitch_column(n_exogenous: int) -> int:
+    """The root pitch's column among ``[deflections, pitch, rates, pitch rate, gust]``: the
+    controls come in two blocks of equal size before the one gust input."""
+    return (n_exogenous - 1) // 2 - 1
+
+
+def _pitch_rigid_outputs(pitch, D, outputs: list, theta: int, acc: int):
+    """D with the rigid rotation of the G-frame outputs added on the pitch's (``theta``) and
+    its acceleration's (``acc``) columns (the tip's and the sensors' displacements and
+    rotations, their accelerations, the reaction turned with the mount), and the static
+    correction of the turned loads' response on the pitch's column (``RootPitch.residual``)."""
+    D = D.copy()
+    r, c = pitch.rigid_rows, pitch.residual
+    tip = 6 * pitch.beam.tip_node
+    for k, axis in enumerate("xyz"):
+        D[outputs.index(f"tip_{axis}"), theta] += r[tip + k] + c[tip + k]
+    for k, name in enumerate(["root_Fx", "root_Fy", "root_Fz", "root_Mx", "root_My", "root_Mz"]):
+        if name in outputs:
+            D[outputs.index(name), theta] += pitch.root_rotation[k] + pitch.root_residual[k]
+    loads = {}
+    for row, name in enumerate(outputs):
+        fraction = sensor_fraction(name)
+        if fraction is None:
+            continue
+        signal = name.split("@")[0]
+        if signal in st.INTERNAL_LOADS:
+            if fraction not in loads:       # the loads of the static correction, by central differences
+                h = 1e-6 / max(float(np.abs(c).max()), 1e-300)
+                q0 = pitch.state.q
+                loads[fraction] = (st.internal_loads(pitch.beam, q0 + h * c, fraction)[0]
+                                   - st.internal_loads(pitch.beam, q0 - h * c, fraction)[0]) / (2 * h)
+            D[row, theta] += loads[fraction][st.INTERNAL_LOADS.index(signal)]
+            continue
+        i, j, t = span_nodes(pitch.beam, fraction)
+        kind, axis = signal.split("_")
+        k = "xyz".index(axis) + (3 if kind == "rot" else 0)
+        if kind == "acc":
+            D[row, acc] += (1 - t) * r[6 * i + k] + t * r[6 * j + k]
+        else:
+            D[row, theta] += (1 - t) * (r[6 * i + k] + c[6 * i + k]) + t * (r[6 * j + k] + c[6 * j + k])
+    return D
 
 
 def select_signals(system, inputs=None, outputs=None):
@@ -220,7 +301,9 @@ def select_signals(system, inputs=None, outputs=None):
     ``<name>_rate``) gets the rate from the deflections themselves, by the backward difference
     ``(delta[k] - delta[k-1]) / dt``: one more state, ``<name>_previous``, holds the last
     deflection; the input is then the deflection alone (rad), as an actuator command. Choose
-    both to give the rate yourself (from an actuator model).
+    both to give the rate yourself (from an actuator model). An acceleration input
+    (``root_pitch_acc``) not chosen is formed the same way, by the second backward difference
+    of the deflections (a second state, ``<name>_previous2``) or the first of the rate given.
 
     Parameters
     ----------
@@ -242,23 +325,52 @@ def select_signals(system, inputs=None, outputs=None):
     states = list(system.state_labels)
     dt = float(system.dt)
     for name in inputs:
-        rate = f"{name}_rate"
-        if rate not in in_names or rate in inputs:
+        rate, acc = f"{name}_rate", f"{name}_acc"
+        form_rate = rate in in_names and rate not in inputs
+        form_acc = acc in in_names and acc not in inputs
+        if form_rate and form_acc:          # both from the deflections
+            formed = {rate: (1 / dt, -1 / dt, 0.0), acc: (1 / dt**2, -2 / dt**2, 1 / dt**2)}
+            source = name
+        elif form_rate:
+            formed, source = {rate: (1 / dt, -1 / dt, 0.0)}, name
+        elif form_acc:                      # from the rate the caller gives
+            formed, source = {acc: (1 / dt, -1 / dt, 0.0)}, rate if rate in inputs else name
+            if source == name:
+                formed = {acc: (1 / dt**2, -2 / dt**2, 1 / dt**2)}
+        else:
             continue
-        j, r = in_names.index(name), in_names.index(rate)
-        b_r, d_r = B[:, r] / dt, D[:, r] / dt
-        n = A.shape[0]
-        A = np.block([[A, -b_r[:, None]], [np.zeros((1, n + 1))]])
-        B = np.vstack([B, np.zeros((1, B.shape[1]))])
-        B[:n, j] += b_r
-        B[n, j] = 1.0
-        C = np.hstack([C, -d_r[:, None]])
-        D[:, j] += d_r
-        states.append(f"{name}_previous")
+        A, B, C, D = _backward_differences(A, B, C, D, in_names, source, formed)
+        states.append(f"{source}_previous")
+        if any(w[2] for w in formed.values()):
+            states.append(f"{source}_previous2")
     cols = [in_names.index(n) for n in inputs]
     rows = [out_names.index(n) for n in outputs]
     return control.StateSpace(A, B[:, cols], C[rows], D[np.ix_(rows, cols)], dt,
                               inputs=list(inputs), outputs=list(outputs), states=states)
+
+
+def _backward_differences(A, B, C, D, in_names: list, source: str, formed: dict):
+    """The system with the inputs named in ``formed`` given by ``w0 u[k] + w1 u[k-1] + w2
+    u[k-2]`` of the input ``source`` (weights ``formed[name] = (w0, w1, w2)``): one memory state
+    ``u[k-1]`` and, where a ``w2`` is used, a second, ``u[k-2]``."""
+    s = in_names.index(source)
+    depth = 2 if any(w[2] for w in formed.values()) else 1
+    n = A.shape[0]
+    A = np.block([[A, np.zeros((n, depth))], [np.zeros((depth, n + depth))]])
+    B = np.vstack([B, np.zeros((depth, B.shape[1]))])
+    C = np.hstack([C, np.zeros((C.shape[0], depth))])
+    B[n, s] = 1.0                           # u[k-1] of the next step is u[k]
+    if depth == 2:
+        A[n + 1, n] = 1.0                   # and u[k-2] is u[k-1]
+    for name, weights in formed.items():
+        c = in_names.index(name)
+        b_c, d_c = B[:n, c].copy(), D[:, c].copy()
+        B[:n, s] += weights[0] * b_c
+        D[:, s] += weights[0] * d_c
+        for lag in range(depth):
+            A[:n, n + lag] += weights[1 + lag] * b_c
+            C[:, n + lag] += weights[1 + lag] * d_c
+    return A, B, C, D
 
 
 def _names(chosen, available, what: str) -> list:

@@ -112,6 +112,9 @@ class Checkpoint:
     deflections_deg : (n_surfaces,) ndarray
         The control surfaces' deflections, deg, in the order of the wing's
         ``control_surfaces`` (empty: none, or an older file).
+    surface_rates : (n_surfaces,) ndarray
+        Their rates over the last step, rad/s (the surfaces' accelerations take the next
+        step's difference from them; empty: none, or an older file).
     """
 
     step: int
@@ -139,6 +142,7 @@ class Checkpoint:
     n_wake: int = -1
     gust_key: str = ""
     deflections_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    surface_rates: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     _INTS = ("step", "aero_steps", "lu_age", "n_wake")
     _FLOATS = ("time", "omega", "velocity", "density", "alpha_deg", "dt")
@@ -325,6 +329,10 @@ class AeroelasticStepper:
         self.strips = model.strips_for(condition)
         self._surfaces = [s.name for s in wing.control_surfaces]
         self.deflections = {name: condition.controls_deg.get(name, 0.0) for name in self._surfaces}
+        self._surface_rates = {name: 0.0 for name in self._surfaces}
+        # the surfaces whose motion loads the beam: hinge index, static moment, inertia per station
+        self._inertia = {s.name: (model.layouts[s.name][0], *wing.surface_inertia(s.name))
+                         for s in wing.control_surfaces if s.has_inertia}
         chord = float(np.mean(wing.chord))
         self.dt = time_step(model, condition.velocity, settings)
         length = getattr(gust, "length", None)
@@ -416,7 +424,8 @@ class AeroelasticStepper:
                           np.zeros(0) if self._loads_previous is None else self._loads_previous.copy(),
                           self.model.key, c.velocity, c.density, c.alpha_deg, c.gravity, self.dt,
                           self.flow.n_wake, self._gust_key,
-                          np.array([self.deflections[n] for n in self._surfaces], dtype=float))
+                          np.array([self.deflections[n] for n in self._surfaces], dtype=float),
+                          np.array([self._surface_rates[n] for n in self._surfaces], dtype=float))
 
     def _check_checkpoint(self, c: Checkpoint) -> None:
         """Refuse a checkpoint of another run: wing, angle, condition, time step, wake, gust."""
@@ -472,6 +481,8 @@ class AeroelasticStepper:
         self._omega = float(c.omega)
         if c.deflections_deg.size == len(self._surfaces):
             self._set_deflections(dict(zip(self._surfaces, (float(v) for v in c.deflections_deg))))
+        if c.surface_rates.size == len(self._surfaces):
+            self._surface_rates = dict(zip(self._surfaces, (float(v) for v in c.surface_rates)))
 
     # ------------------------------------------------------------------ kinematics
     def _rates(self, q1: np.ndarray):
@@ -516,7 +527,7 @@ class AeroelasticStepper:
             return None
         return sum(rate * self.strips.surface_motion(shape, *self.model.layouts[name]) for name, rate in moving)
 
-    def _aero_pass(self, q1: np.ndarray, surface_rates: dict | None = None):
+    def _aero_pass(self, q1: np.ndarray, surface_rates: dict | None = None, surface_accelerations=None):
         v1 = self._rates(q1)
         shape = st.BeamState(self.beam, q1, v1)
         vertices = self.strips.vertices(shape)
@@ -536,7 +547,11 @@ class AeroelasticStepper:
         forces = self.aero.solve(vertices, velocities)
         t1 = _time.perf_counter()
         J, t_jacobian = jacobian
-        generalized = J.T @ self.strips.ring_transpose(forces.vertex_forces[0]).ravel()
+        lattice_forces = self.strips.ring_transpose(forces.vertex_forces[0])
+        for name, acceleration in (surface_accelerations or {}).items():
+            if acceleration != 0.0:         # the surface's inertia loads, on the new shape
+                lattice_forces = lattice_forces + acceleration * self.strips.inertia_forces(shape, *self._inertia[name])
+        generalized = J.T @ lattice_forces.ravel()
         self.timings["aero"] += t1 - t0 - t_jacobian
         return forces, generalized
 
@@ -566,11 +581,13 @@ class AeroelasticStepper:
         self.aero.convect()
         self.timings["aero"] += _time.perf_counter() - t0
         convected = self.aero.snapshot(on_device=True)
-        rates = None
+        rates = dict.fromkeys(self._surfaces, 0.0)
         if controls:
             target = dict(self.deflections, **control_deflections(self.wing.control_surfaces, controls))
             rates = {n: np.radians(target[n] - self.deflections[n]) / self.dt for n in self._surfaces}
             self._set_deflections(target)
+        # the surfaces' angular accelerations over the step: the backward difference of the rates
+        accelerations = {n: (rates[n] - self._surface_rates[n]) / self.dt for n in self._inertia}
         new = self._predict()
         q_pred = new.q
         history: list[float] = []
@@ -579,7 +596,7 @@ class AeroelasticStepper:
         for it in range(1, self.settings.max_subiterations + 1):
             if it > 1:
                 self.aero.restore(convected)
-            forces, generalized = self._aero_pass(q_pred, rates)
+            forces, generalized = self._aero_pass(q_pred, rates, accelerations)
             loads = st.Loads(generalized=generalized) + self._extra
             t0 = _time.perf_counter()
             try:
@@ -613,6 +630,7 @@ class AeroelasticStepper:
         log.debug("t = %.6g s: %d coupling passes, updates %s", new.time, it, history)
         self._omega = omega
         self.beam_state = new
+        self._surface_rates = rates
         self._loads_previous = self._loads_generalized
         self._loads_generalized = np.asarray(generalized, dtype=float)
         self.n_steps += 1
@@ -1054,8 +1072,9 @@ class _FeedbackLoop:
                              f"or sensors such as disp_z@50%, rot_x@100%, acc_z@100%, bending_e2@25%)")
         unknown = [n for n in self.outputs if n not in surfaces]
         if unknown:
+            pitch = " (the root pitch is an input of the linear models only)" if "root_pitch" in unknown else ""
             raise ValueError(f"controller outputs {unknown} are not the wing's control surfaces "
-                             f"({', '.join(surfaces) or 'none'})")
+                             f"({', '.join(surfaces) or 'none'}){pitch}")
         self.A, self.B, self.C, self.D = (np.asarray(m, dtype=float) for m in
                                           (controller.A, controller.B, controller.C, controller.D))
         self.x = np.zeros(self.A.shape[0])

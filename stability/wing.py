@@ -331,6 +331,25 @@ class WingModel:
         return hinge, share
 
 
+    def surface_inertia(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """A surface's static moment about its hinge (kg m, ``mass * cg``) and its moment of
+        inertia about it (kg m^2), shared among the spanwise stations, (n_span + 1,) each: each
+        station takes the part of the surface's span nearest to it.
+
+        Parameters
+        ----------
+        name : str
+            The surface's name.
+        """
+        surface = self.surface(name)
+        eta = self.span_fractions() * self.semi_span
+        edges = np.concatenate([[eta[0]], 0.5 * (eta[1:] + eta[:-1]), [eta[-1]]])
+        y0, y1 = surface.span
+        width = np.clip(np.minimum(edges[1:], y1) - np.maximum(edges[:-1], y0), 0.0, None)
+        share = width / (y1 - y0)
+        return surface.mass * surface.cg * share, surface.inertia * share
+
+
 def _span_fractions(n_span: int, spacing: str) -> np.ndarray:
     u = np.linspace(0.0, 1.0, int(n_span) + 1)
     return u if spacing == "uniform" else np.sin(0.5 * np.pi * u)

@@ -375,7 +375,9 @@ def read_wing(source, **overrides):
 
 def _control_surfaces(doc: dict, where: str) -> tuple:
     """The ``[control_surfaces]`` table: ``name``, ``y0``, ``y1`` (lengths along the span),
-    ``hinge`` (a chord fraction, unit ``chord``), optional ``max_deflection`` (deg)."""
+    ``hinge`` (a chord fraction, unit ``chord``), optional ``max_deflection`` (deg) and the
+    surface's inertia: ``mass`` (kg), ``cg`` (a length aft of the hinge) and ``inertia``
+    (kg m^2 about the hinge)."""
     if "control_surfaces" not in doc:
         return ()
     from .controls import ControlSurface
@@ -383,7 +385,7 @@ def _control_surfaces(doc: dict, where: str) -> tuple:
     raw = dict(doc["control_surfaces"])
     names = raw.pop("name", None)
     table = _Table(f"{where} [control_surfaces]", raw)
-    _check_keys(table, ("y0", "y1", "hinge", "max_deflection"), table.title)
+    _check_keys(table, ("y0", "y1", "hinge", "max_deflection", "mass", "cg", "inertia"), table.title)
     if names is None or isinstance(names, str) or len(names) != table.n_rows:
         raise ValueError(f"{table.title}: needs a 'name' list, one per surface")
     y0, y1 = table.get("y0", _LENGTH), table.get("y1", _LENGTH)
@@ -395,9 +397,13 @@ def _control_surfaces(doc: dict, where: str) -> tuple:
         if (table.unit("max_deflection") or "").strip() != "deg":
             raise ValueError(f"{table.title}: column {table.name('max_deflection')!r} is in 'deg'")
         limit = table.raw("max_deflection")
+    inertias = {key: table.get(quantity, dims) for key, quantity, dims in
+                (("mass", "mass", _MASS), ("cg", "cg", _LENGTH), ("inertia", "inertia", (1, 2, 0)))
+                if quantity in table}
     out = []
     for k, name in enumerate(names):
         extra = {} if limit is None else {"max_deflection_deg": float(limit[k])}
+        extra.update({key: float(values[k]) for key, values in inertias.items()})
         try:
             out.append(ControlSurface(str(name), (float(y0[k]), float(y1[k])), float(hinge[k]), **extra))
         except ValueError as err:
@@ -660,6 +666,9 @@ def wing_document(wing) -> dict:
         doc["control_surfaces"] = {"name": [c.name for c in cs], "y0 [m]": [c.span[0] for c in cs],
                                    "y1 [m]": [c.span[1] for c in cs], "hinge [chord]": [c.hinge for c in cs],
                                    "max_deflection [deg]": [c.max_deflection_deg for c in cs]}
+        if any(c.has_inertia for c in cs):
+            doc["control_surfaces"].update({"mass [kg]": [c.mass for c in cs], "cg [m]": [c.cg for c in cs],
+                                            "inertia [kg m^2]": [c.inertia for c in cs]})
     if p == 2:
         mids = beam.nodes[1::2]
         doc["elements"].update({f"{c} [m]": mids[:, k].tolist() for k, c in enumerate(_MID_KEYS)})

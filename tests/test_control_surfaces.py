@@ -181,6 +181,7 @@ def test_linear_control_inputs_match_the_nonlinear_statics(aileron_wing):
     per_rad = 2 * np.radians(step)
     nonlinear = {"tip_z": (eqs[0].tip_displacement[2] - eqs[1].tip_displacement[2]) / per_rad,
                  "root_Mx": (eqs[0].root_moment[0] - eqs[1].root_moment[0]) / per_rad,
+                 "root_Fz": (eqs[0].root_force[2] - eqs[1].root_force[2]) / per_rad,
                  "hinge_aileron": (eqs[0].hinge_moment("aileron") - eqs[1].hinge_moment("aileron")) / per_rad}
     lm = stability.linear_model(aileron_wing, 30.0, alpha_deg=3.0, n_modes=8)
     s = lm.system
@@ -190,6 +191,7 @@ def test_linear_control_inputs_match_the_nonlinear_statics(aileron_wing):
         linear = steady[s.outputs.index(name), s.inputs.index("aileron")]
         # the static solve's horseshoe wake against the linear model's 10-chord frozen wake:
         # tip_z 0.1731 against 0.1755 m/rad (1.3 %; 0.8 % with a 40-chord wake), root_Mx 1.6 %,
+        # root_Fz 1.5 % (2.2 % before the reaction's static correction, on a 6 x 16 lattice),
         # hinge moment 0.4 %
         assert linear == pytest.approx(value, rel=0.03), name
 
@@ -377,6 +379,147 @@ def test_a_feedback_loop_closed_in_the_time_march_matches_the_linear_closed_loop
     assert np.abs(closed - nonlinear).max() < 0.03 * peak
     assert peak < np.abs(opened).max()
     assert hist.deflections_deg["aileron"].std() > 0      # the loop moved the aileron
+
+
+# ----------------------------------------------------------------------------- root pitch
+def _steady(system) -> np.ndarray:
+    A, B, C, D = (np.asarray(m) for m in (system.A, system.B, system.C, system.D))
+    return C @ np.linalg.solve(np.eye(A.shape[0]) - A, B) + D
+
+
+def _reference_line_point(eq, fraction: float) -> np.ndarray:
+    """The deformed reference line's point at ``fraction`` of its length (m, G), absolute."""
+    from stability.mapping import span_nodes
+
+    i, j, t = span_nodes(eq.beam, fraction)
+    x = eq.beam.nodes + eq.beam_state.q.reshape(-1, 6)[:, :3]
+    return (1 - t) * x[i] + t * x[j]
+
+
+@pytest.mark.slow
+def test_root_pitch_steady_gains_match_the_nonlinear_statics_at_other_angles():
+    """The linear model's root-pitch input against the nonlinear statics at alpha +- 0.25 deg
+    (central differences; the static solve pitches the whole wing): the absolute tip and
+    mid-span deflections, the root reaction and the mid-span bending moment. Measured on this
+    lattice: tip 0.8 %, mid-span 1.5 %, root_Mx 1.4 %, root_Fz 1.2 %, bending 1.9 % (the static
+    solve's horseshoe wake against the linear model's 10-chord frozen wake, as for the
+    aileron)."""
+    wing = stability.cases.pazy(n_chord=6, n_span=16)
+    outputs = ["tip_z", "disp_z@50%", "root_Mx", "root_Fz", "bending_e2@50%"]
+    plant = stability.linear_system(wing, 30.0, alpha_deg=3.0, inputs=["root_pitch"], outputs=outputs,
+                                    sensors=(0.5,))
+    assert list(plant.state_labels[-2:]) == ["root_pitch_previous", "root_pitch_previous2"]
+    linear = dict(zip(outputs, _steady(plant)[:, 0]))
+    step = 0.25
+    eqs = [stability.static_equilibrium(wing, 30.0, alpha_deg=3.0 + d) for d in (step, -step)]
+    per_rad = 2 * np.radians(step)
+    nonlinear = {"tip_z": (_reference_line_point(eqs[0], 1.0) - _reference_line_point(eqs[1], 1.0))[2],
+                 "disp_z@50%": (_reference_line_point(eqs[0], 0.5) - _reference_line_point(eqs[1], 0.5))[2],
+                 "root_Mx": eqs[0].root_moment[0] - eqs[1].root_moment[0],
+                 "root_Fz": eqs[0].root_force[2] - eqs[1].root_force[2],
+                 "bending_e2@50%": (eqs[0].internal_loads(0.5)["bending_e2"]
+                                    - eqs[1].internal_loads(0.5)["bending_e2"])}
+    for name, value in nonlinear.items():
+        assert linear[name] == pytest.approx(value / per_rad, rel=0.025), name
+
+
+def test_root_pitch_inertia_is_the_wings_rotary_inertia():
+    """In near vacuum and far below the first mode, the clamp's pitching moment per mount
+    acceleration is the wing's rotary inertia about the pitch axis (the reference line, along
+    +y): the lumped masses' inertia about their centres plus their parallel-axis terms, computed
+    here from the wing's data (measured 3e-5 relative: the static correction of the reaction
+    carries the inertia loads the 12 modes miss; without it 1 %)."""
+    wing = stability.cases.pazy(n_chord=4, n_span=16)
+    model = stability.linear_model(wing, 20.0, density=1e-9, alpha_deg=0.0, deformed=False, n_modes=12,
+                                   root_pitch=True, rom_tol=None, gust_tol=None)
+    assert model.system.inputs[-1] == "root_pitch_acc"
+    plant = model.statespace(inputs=["root_pitch"], outputs=["root_My"])
+    omega = 2 * np.pi * 0.05 * model.structure.frequencies_hz[0]
+    A, B, C, D = (np.asarray(m) for m in (plant.A, plant.B, plant.C, plant.D))
+    z = np.exp(1j * omega * plant.dt)
+    moment_per_rad = (C @ np.linalg.solve(z * np.eye(A.shape[0]) - A, B) + D)[0, 0]
+    beam = wing.beam
+    inertia = (float(np.sum(beam.element_lengths * beam.mass[:, 3, 3]))
+               + sum(m.inertia[0, 0] + m.mass * (m.offset[1] ** 2 + m.offset[2] ** 2) for m in beam.lumped_masses))
+    # root_My = I theta'' = -omega^2 I theta (the clamp turns the wing nose up)
+    assert (-moment_per_rad / omega**2).real == pytest.approx(inertia, rel=1e-3)
+
+
+def test_root_pitch_rate_and_acceleration_from_the_deflections():
+    """Chosen alone, the pitch takes its rate and acceleration from backward differences of its
+    deflections: the same response as the three inputs given those differences."""
+    wing = stability.cases.pazy(n_chord=4, n_span=16)
+    model = stability.linear_model(wing, 30.0, alpha_deg=0.0, deformed=False, n_modes=4, root_pitch=True,
+                                   rom_tol=None, gust_tol=None)
+    alone = model.statespace(inputs=["root_pitch"], outputs=["tip_z", "root_My"])
+    three = model.statespace(inputs=["root_pitch", "root_pitch_rate", "root_pitch_acc"], outputs=["tip_z", "root_My"])
+    n, dt = 120, alone.dt
+    theta = np.zeros(n)
+    theta[5:45] = 0.01 * np.sin(np.linspace(0.0, np.pi, 40)) ** 2
+    rate = np.diff(np.r_[0.0, theta]) / dt
+    acc = np.diff(np.r_[0.0, rate]) / dt
+    y_alone = _simulate(alone, theta[None])
+    y_three = _simulate(three, np.vstack([theta, rate, acc]))
+    np.testing.assert_allclose(y_alone, y_three, rtol=0, atol=1e-9 * np.abs(y_three).max())
+    assert np.abs(y_three[1]).max() > 0
+
+
+# ----------------------------------------------------------------------------- flap inertia
+def _massive_flap():
+    # 20 g over 25-45 cm, its centre of mass 8 mm aft of the hinge (about 6 % of the Pazy's mass)
+    return ControlSurface("flap", (0.25, 0.45), 0.7, mass=0.02, cg=0.008, inertia=0.02 * 0.008**2 + 2e-7)
+
+
+def test_flap_inertia_loads_the_clamp_with_its_static_moment():
+    """In near vacuum, far below the first mode, the clamp's reaction per flap acceleration is
+    the flap's inertia force, ``-mass * cg`` (N per rad/s^2, the flap's mass thrown down as its
+    trailing edge accelerates down), at the flap's mid-span (measured 0.2 %: the stations'
+    share of the span)."""
+    flap = _massive_flap()
+    wing = stability.cases.pazy(n_chord=4, n_span=16).replace(control_surfaces=(flap,))
+    model = stability.linear_model(wing, 20.0, density=1e-6, alpha_deg=0.0, deformed=False, n_modes=12,
+                                   rom_tol=None, gust_tol=None)
+    assert model.system.inputs == ["flap", "flap_rate", "gust_w", "flap_acc"]
+    plant = model.statespace(inputs=["flap_acc"], outputs=["root_Fz", "root_Mx"])
+    omega = 2 * np.pi * 0.05 * model.structure.frequencies_hz[0]
+    A, B, C, D = (np.asarray(m) for m in (plant.A, plant.B, plant.C, plant.D))
+    gain = (C @ np.linalg.solve(np.exp(1j * omega * plant.dt) * np.eye(A.shape[0]) - A, B) + D)[:, 0].real
+    static_moment = flap.mass * flap.cg
+    assert gain[0] == pytest.approx(-static_moment, rel=0.005)
+    assert gain[1] == pytest.approx(-static_moment * np.mean(flap.span), rel=0.005)
+
+
+def test_flap_inertia_round_trips_through_a_wing_file(tmp_path):
+    wing = stability.cases.pazy(n_chord=4, n_span=16).replace(control_surfaces=(_massive_flap(),))
+    again = stability.WingModel.from_table(wing.to_file(tmp_path / "flap.toml"))
+    assert again.control_surfaces == wing.control_surfaces
+
+
+@pytest.mark.slow
+def test_flap_inertia_linear_against_the_nonlinear_time_march():
+    """A 2 deg flap doublet (0.06 s) in near vacuum: the wing answers the flap's inertia alone.
+    The linear model (the flap's acceleration from the second backward difference of its
+    deflections) against the time march (the same difference, the inertia loads on each pass's
+    shape): measured tip 0.3 %, root bending 2.0 %, root shear 3.3 % of the peak (the shear is
+    the inertia force itself, felt at once)."""
+    wing = stability.cases.pazy(n_chord=4, n_span=16).replace(control_surfaces=(_massive_flap(),))
+    model = stability.linear_model(wing, 20.0, density=1e-6, alpha_deg=0.0, deformed=False, n_modes=12,
+                                   rom_tol=None, gust_tol=None)
+    plant = model.statespace(inputs=["flap"], outputs=["tip_z", "root_Mx", "root_Fz"])
+    dt = plant.dt
+    n = int(round(0.15 / dt))
+    schedule = lambda t: _doublet(t, amplitude=2.0, half=0.03)["aileron"]
+    linear = _simulate(plant, np.radians([[schedule(k * dt) for k in range(n)]]))
+    hist = stability.gust_response(wing, 20.0, 1e-6, 0.0, None, (n - 1) * dt, controls={"flap": schedule})
+    nonlinear = np.vstack([hist.tip_displacement[:, 2] - hist.tip_displacement[0, 2],
+                           hist.root_moment[:, 0] - hist.root_moment[0, 0],
+                           hist.root_force[:, 2] - hist.root_force[0, 2]])
+    for j, (name, tol) in enumerate((("tip_z", 0.01), ("root_Mx", 0.03), ("root_Fz", 0.045))):
+        peak = np.abs(nonlinear[j]).max()
+        assert np.abs(linear[j]).max() == pytest.approx(peak, rel=0.01), name
+        assert np.abs(linear[j] - nonlinear[j]).max() < tol * peak, name
+    with pytest.raises(ValueError, match="inertia about the hinge must be at least"):
+        ControlSurface("flap", (0.25, 0.45), 0.7, mass=0.02, cg=0.01, inertia=1e-7)
 
 
 def test_sensor_outputs_displacement_rotation_and_acceleration():
