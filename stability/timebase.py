@@ -875,13 +875,13 @@ def h2syn(P: control.StateSpace, n_measurements: int, n_controls: int) -> contro
 
 
 def hinfsyn(P: control.StateSpace, n_measurements: int, n_controls: int, *,
-            gamma_tol: float | None = None):
+            gamma_tol: float | None = None, gamma_max: float | None = None):
     """H-infinity-optimal controller of a generalised plant, continuous or discrete, keeping the
     names.
 
     ``P`` partitioned as in :func:`h2syn`; SLICOT's SB10AD (as ``control.hinfsyn``: bisection,
     then scanning) finds the least achievable closed-loop norm ``gamma`` of ``w -> z``, to a
-    relative ``gamma_tol``, and a controller ``u = K y`` for it. A discrete plant is designed on
+    tolerance ``gamma_tol``, and a controller ``u = K y`` for it. A discrete plant is designed on
     its bilinear (Tustin) equivalent and the controller mapped back: exact, since the unit circle
     corresponds to the imaginary axis point for point and the map commutes with the loop (module
     docstring); the discrete closed loop's H-infinity norm on the unit circle is ``gamma``.
@@ -892,6 +892,13 @@ def hinfsyn(P: control.StateSpace, n_measurements: int, n_controls: int, *,
     controller to implement, ``gamma_tol=1e-2`` gives one with a norm at most about 1 % above the
     optimum and no such pole.
 
+    The search starts, as ``control.hinfsyn``'s, at ``gamma = 1e100``: a bisection of about
+    ``log2(1e100 / gamma)`` halvings (330 for gamma near 0.1), each with its Riccati equations,
+    about 2 min for a 73-state Pazy plant on two cores against
+    3 s once reduced to 12 states by :func:`balred` (the same gamma to 0.5 %). ``gamma_max``, any
+    achievable norm (that of an :func:`h2syn` controller's loop, say), cuts the steps to tens
+    (24 states: 0.3 s against 11 s).
+
     Parameters
     ----------
     P : control.StateSpace
@@ -901,8 +908,12 @@ def hinfsyn(P: control.StateSpace, n_measurements: int, n_controls: int, *,
     n_controls : int
         Number of controls, P's last inputs (the controller's outputs).
     gamma_tol : float or None
-        Relative tolerance (dimensionless) of the search for gamma (SB10AD's GTOL; None:
-        ``sqrt(eps)``, as ``control.hinfsyn``).
+        SB10AD's GTOL (dimensionless), how close gamma comes to the optimum (None: ``sqrt(eps)``,
+        as ``control.hinfsyn``). Observed: within about ``gamma_tol`` relative from the default
+        start, within about ``gamma_tol * gamma_max`` from a given one.
+    gamma_max : float or None
+        Where the search for gamma starts (SB10AD's GAMMA): an upper bound, at least the least
+        achievable closed-loop norm (None: 1e100, as ``control.hinfsyn``).
 
     Returns
     -------
@@ -924,8 +935,9 @@ def hinfsyn(P: control.StateSpace, n_measurements: int, n_controls: int, *,
     TypeError
         ``P`` is not a ``control.StateSpace``, or the counts are not ints.
     ValueError
-        A count out of range (as :func:`h2syn`), ``gamma_tol`` outside ``[0, 1)``, or a
-        controller with a pole at ``s = 2/dt`` (no discrete-time form).
+        A count out of range (as :func:`h2syn`), ``gamma_tol`` outside ``[0, 1)``, ``gamma_max``
+        not positive or below the least achievable norm, or a controller with a pole at
+        ``s = 2/dt`` (no discrete-time form).
     TimeBaseError
         (a TypeError) ``P`` has an unspecified time base (``dt = None``).
     NoContinuousEquivalentError
@@ -938,20 +950,33 @@ def hinfsyn(P: control.StateSpace, n_measurements: int, n_controls: int, *,
     if gamma_tol is not None:
         if isinstance(gamma_tol, bool) or not isinstance(gamma_tol, numbers.Real) or not 0 <= gamma_tol < 1:
             raise ValueError(f"gamma_tol must be a number in [0, 1) or None, got {gamma_tol!r}")
+    if gamma_max is not None:
+        if (isinstance(gamma_max, bool) or not isinstance(gamma_max, numbers.Real)
+                or not (np.isfinite(gamma_max) and gamma_max > 0)):
+            raise ValueError(f"gamma_max must be a positive, finite number or None, got {gamma_max!r}")
     discrete = _is_discrete(P, "hinfsyn")
     _require_slycot("hinfsyn")
     from slycot import sb10ad
+    from slycot.exceptions import SlycotArithmeticError
 
     if discrete:
         (A, B, C, D), T = _continuous_image(P)
     else:
         A, B, C, D = _matrices(P)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
-    with aerowarp.blas_threads("cpu"):
-        # job 3: bisection, then scanning (control.hinfsyn's); the start 1e100 as there
-        gamma, Ak, Bk, Ck, Dk, *_, rcond = sb10ad(
-            n, m, p, n_controls, n_measurements, 1e100, A, B, C, D, job=3,
-            gtol=0.0 if gamma_tol is None else float(gamma_tol))
+    start = 1e100 if gamma_max is None else float(gamma_max)
+    try:
+        with aerowarp.blas_threads("cpu"):
+            # job 3: bisection, then scanning (control.hinfsyn's)
+            gamma, Ak, Bk, Ck, Dk, *_, rcond = sb10ad(
+                n, m, p, n_controls, n_measurements, start, A, B, C, D, job=3,
+                gtol=0.0 if gamma_tol is None else float(gamma_tol))
+    except SlycotArithmeticError as error:
+        if gamma_max is None:
+            raise
+        raise ValueError(f"hinfsyn: no admissible controller for gamma_max = {gamma_max:g} ({str(error).strip()}): "
+                         f"it is below the least achievable norm, or the problem has none; raise "
+                         f"gamma_max or leave it None") from error
     if discrete:
         Ak, Bk, Ck, Dk = _discrete_image(Ak, Bk, Ck, Dk, T, "the controller")
     K, cl = _named_loop(P, control.StateSpace(Ak, Bk, Ck, Dk, P.dt), m1, p1, P.dt)

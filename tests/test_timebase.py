@@ -486,6 +486,10 @@ def test_hinfsyn_discrete_gamma_is_the_unit_circle_norm(generalised_plant):
     with pytest.raises(SlycotArithmeticError, match="not admissible"):
         sb10dd(4, 3, 3, 1, 1, 0.99 * gamma, A, B, C, D)
 
+    # a search from an achievable norm finds the same gamma; from below the optimum, none
+    assert hinfsyn(P, 1, 1, gamma_max=1.5 * gamma)[2] == pytest.approx(gamma, rel=1e-6)
+    with pytest.raises(ValueError, match=r"no admissible controller for gamma_max = "):
+        hinfsyn(P, 1, 1, gamma_max=0.5 * gamma)
     # a looser search: within 1 % of the optimum, and its loop's norm is its gamma
     K1, cl1, gamma1, _ = hinfsyn(P, 1, 1, gamma_tol=1e-2)
     assert gamma <= gamma1 <= 1.011 * gamma and np.max(np.abs(cl1.poles())) < 1.0
@@ -525,6 +529,8 @@ def test_reduction_and_synthesis_input_checks(discrete_8, generalised_plant):
             synthesis(P, 1, 1.0)
     with pytest.raises(ValueError, match="gamma_tol must be"):
         hinfsyn(P, 1, 1, gamma_tol=2.0)
+    with pytest.raises(ValueError, match="gamma_max must be a positive"):
+        hinfsyn(P, 1, 1, gamma_max=-1.0)
     with pytest.raises(TypeError, match="unexpected keyword"):
         hinfsyn(P, 1, 1, gamma=3.0)
 
