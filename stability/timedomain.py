@@ -36,6 +36,7 @@ import aerowarp
 import structures as st
 
 from .controls import control_deflections
+from .linear import PITCH_AXIS
 from .mapping import span_nodes
 from .model import AeroelasticModel, FlightCondition, ModelMismatchError, as_model, fingerprint
 from .settings import CouplingSettings, resolve
@@ -314,6 +315,11 @@ class AeroelasticStepper:
         if gust is not None and not isinstance(gust, aerowarp.Gust):
             raise TypeError(f"gust must be an aerowarp.Gust, got {type(gust).__name__}")
         settings = resolve(CouplingSettings, settings, {}, "AeroelasticStepper")
+        if isinstance(controls, Mapping) and ROOT_PITCH in controls:
+            if float(controls[ROOT_PITCH]) != 0.0:
+                raise ValueError(f"the root pitch starts at 0 (the run's angle is alpha_deg), got "
+                                 f"{controls[ROOT_PITCH]!r} deg at t = 0")
+            controls = {n: v for n, v in controls.items() if n != ROOT_PITCH}
         condition = model.condition(velocity, density, settings.gravity, controls)
         self.model, self.condition = model, condition
         self.wing, self.device = model.wing, model.device
@@ -330,6 +336,8 @@ class AeroelasticStepper:
         self._surfaces = [s.name for s in wing.control_surfaces]
         self.deflections = {name: condition.controls_deg.get(name, 0.0) for name in self._surfaces}
         self._surface_rates = {name: 0.0 for name in self._surfaces}
+        self.root_pitch_deg = 0.0       # the mount's pitch from alpha_deg (deg), see step()
+        self._pitching, self._clamp = False, None
         # the surfaces whose motion loads the beam: hinge index, static moment, inertia per station
         self._inertia = {s.name: (model.layouts[s.name][0], *wing.surface_inertia(s.name))
                          for s in wing.control_surfaces if s.has_inertia}
@@ -483,6 +491,9 @@ class AeroelasticStepper:
             self._set_deflections(dict(zip(self._surfaces, (float(v) for v in c.deflections_deg))))
         if c.surface_rates.size == len(self._surfaces):
             self._surface_rates = dict(zip(self._surfaces, (float(v) for v in c.surface_rates)))
+        clamp = 6 * self.beam.clamped_node + 3
+        self.root_pitch_deg = float(np.degrees(c.q[clamp:clamp + 3] @ PITCH_AXIS))
+        self._pitching = bool(np.any(c.q[clamp - 3:clamp + 3]))
 
     # ------------------------------------------------------------------ kinematics
     def _rates(self, q1: np.ndarray):
@@ -507,7 +518,7 @@ class AeroelasticStepper:
             f = 2.0 * f - self._loads_previous
         t0 = _time.perf_counter()
         try:
-            return self.integrator.step(self.beam_state, st.Loads(generalized=f) + self._extra)
+            return self.integrator.step(self.beam_state, st.Loads(generalized=f) + self._extra, clamp=self._clamp)
         except st.ConvergenceError as err:
             raise AeroelasticConvergenceError(
                 f"beam step failed at t = {self.time + self.dt:.6g} s (predictor)", []) from err
@@ -515,6 +526,13 @@ class AeroelasticStepper:
             self.timings["structure"] += _time.perf_counter() - t0
 
     # ------------------------------------------------------------------ control surfaces
+    def _clamp_dofs(self) -> np.ndarray:
+        """The clamped node's dofs at the mount's pitch: its CRV turned about +y (the axis
+        through the clamp, so it does not move)."""
+        out = np.zeros(6)
+        out[3:] = np.radians(self.root_pitch_deg) * PITCH_AXIS
+        return out
+
     def _set_deflections(self, deflections: dict) -> None:
         """Turn the surfaces to ``deflections`` (deg, every surface) on the model's strips."""
         self.strips = self.model.deflected_strips(deflections)
@@ -565,7 +583,10 @@ class AeroelasticStepper:
             Deflections of control surfaces at the new time, {name: deg}, trailing edge down
             (surfaces not named keep theirs; None: all keep theirs). A surface turns at the
             rate ``(delta_new - delta_old) / dt`` over the step (the backward difference, as the
-            linear models' :func:`~stability.statespace.select_signals`).
+            linear models' :func:`~stability.statespace.select_signals`). ``root_pitch`` (deg,
+            nose up, from the run's ``alpha_deg``) turns the clamp about +y: the beam's support
+            moves (``structures.GeneralizedAlpha.step(clamp=)``), the whole wing with it,
+            inertia and aerodynamics exact.
         """
         with aerowarp.blas_threads(self.device):   # OpenBLAS workers would take the kernels' cores
             return self._step(controls)
@@ -582,12 +603,17 @@ class AeroelasticStepper:
         self.timings["aero"] += _time.perf_counter() - t0
         convected = self.aero.snapshot(on_device=True)
         rates = dict.fromkeys(self._surfaces, 0.0)
+        controls = _commands(self.wing, controls)
+        if controls and ROOT_PITCH in controls:
+            self.root_pitch_deg = controls.pop(ROOT_PITCH)
+            self._pitching = True
         if controls:
-            target = dict(self.deflections, **control_deflections(self.wing.control_surfaces, controls))
+            target = dict(self.deflections, **controls)
             rates = {n: np.radians(target[n] - self.deflections[n]) / self.dt for n in self._surfaces}
             self._set_deflections(target)
         # the surfaces' angular accelerations over the step: the backward difference of the rates
         accelerations = {n: (rates[n] - self._surface_rates[n]) / self.dt for n in self._inertia}
+        self._clamp = self._clamp_dofs() if self._pitching else None
         new = self._predict()
         q_pred = new.q
         history: list[float] = []
@@ -600,7 +626,7 @@ class AeroelasticStepper:
             loads = st.Loads(generalized=generalized) + self._extra
             t0 = _time.perf_counter()
             try:
-                new = self.integrator.step(self.beam_state, loads, guess=new)
+                new = self.integrator.step(self.beam_state, loads, guess=new, clamp=self._clamp)
             except st.ConvergenceError as err:
                 raise AeroelasticConvergenceError(
                     f"beam step failed at t = {self.time + self.dt:.6g} s (pass {it})", history) from err
@@ -736,7 +762,8 @@ class TimeHistory:
     timings : dict
         Seconds in "aero", "structure", "coupling" and "total".
     deflections_deg : dict of (n_t,) ndarray
-        Each control surface's deflection at the output steps, deg, trailing edge down.
+        Each control surface's deflection at the output steps, deg, trailing edge down (and
+        ``root_pitch``, deg from ``alpha_deg``, when the run pitched the root).
     hinge_moments : dict of (n_t,) ndarray
         Each control surface's aerodynamic hinge moment, N m, positive in the deflection's sense.
     """
@@ -1026,13 +1053,14 @@ def _schedule(controls, wing, n_steps: int, dt: float):
     if controls is None:
         return lambda k: None
     if callable(controls):
-        return lambda k: control_deflections(wing.control_surfaces, controls(k * dt))
+        return lambda k: _commands(wing, controls(k * dt))
     if not isinstance(controls, Mapping):
         raise TypeError(f"controls must be a mapping of surface names or a callable of time, got "
                         f"{type(controls).__name__}")
     parts = {}
     for name, value in controls.items():
-        wing.surface(name)
+        if name != ROOT_PITCH:
+            wing.surface(name)
         if callable(value):
             parts[name] = lambda k, f=value: float(f(k * dt))
         elif np.ndim(value) == 0:
@@ -1043,7 +1071,28 @@ def _schedule(controls, wing, n_steps: int, dt: float):
                 raise ValueError(f"controls[{name!r}]: an array needs one deflection per step from t = 0, "
                                  f"{n_steps + 1} values, got shape {values.shape}")
             parts[name] = lambda k, v=values: float(v[k])
-    return lambda k: control_deflections(wing.control_surfaces, {n: f(k) for n, f in parts.items()})
+    return lambda k: _commands(wing, {n: f(k) for n, f in parts.items()})
+
+
+#: The name of the root pitch among the time march's commands (deg, from the run's alpha_deg).
+ROOT_PITCH = "root_pitch"
+
+
+def _commands(wing, commands) -> dict | None:
+    """``commands`` ({name: deg}) checked: the surfaces' deflections against the wing's surfaces
+    and limits, the root pitch (``root_pitch``) a finite angle."""
+    if commands is None:
+        return None
+    if not isinstance(commands, Mapping):
+        raise TypeError(f"controls must map surface names to deflections in deg, got {type(commands).__name__}")
+    surfaces = {n: v for n, v in commands.items() if n != ROOT_PITCH}
+    out = control_deflections(wing.control_surfaces, surfaces)
+    if ROOT_PITCH in commands:
+        pitch = commands[ROOT_PITCH]
+        if isinstance(pitch, (bool, np.bool_)) or not np.isfinite(np.asarray(pitch, dtype=float)).all() or np.ndim(pitch):
+            raise ValueError(f"controls[{ROOT_PITCH!r}] must be a finite angle in deg, got {pitch!r}")
+        out[ROOT_PITCH] = float(pitch)
+    return out
 
 
 class _FeedbackLoop:
@@ -1070,16 +1119,16 @@ class _FeedbackLoop:
         if unknown:
             raise ValueError(f"controller inputs {unknown} are not outputs of the wing's run ({', '.join(measured)}, "
                              f"or sensors such as disp_z@50%, rot_x@100%, acc_z@100%, bending_e2@25%)")
-        unknown = [n for n in self.outputs if n not in surfaces]
+        unknown = [n for n in self.outputs if n not in surfaces and n != ROOT_PITCH]
         if unknown:
-            pitch = " (the root pitch is an input of the linear models only)" if "root_pitch" in unknown else ""
             raise ValueError(f"controller outputs {unknown} are not the wing's control surfaces "
-                             f"({', '.join(surfaces) or 'none'}){pitch}")
+                             f"({', '.join(surfaces) or 'none'}) or root_pitch")
         self.A, self.B, self.C, self.D = (np.asarray(m, dtype=float) for m in
                                           (controller.A, controller.B, controller.C, controller.D))
         self.x = np.zeros(self.A.shape[0])
         self.u = np.zeros(len(self.outputs))
         self.limits = {s.name: s.max_deflection_deg for s in wing.control_surfaces}
+        self.limits[ROOT_PITCH] = np.inf
         self.saturated = set()
 
     def _measure(self, stepper, forces) -> np.ndarray:
@@ -1106,6 +1155,8 @@ class _FeedbackLoop:
     def start(self, stepper, forces) -> None:
         self.y0 = self._measure(stepper, forces)
         self.trim = dict(stepper.deflections)
+        if ROOT_PITCH in self.outputs:
+            self.trim[ROOT_PITCH] = stepper.root_pitch_deg
 
     def command(self, stepper, forces, scheduled):
         """The deflections for the next step: the schedule's (or the trim) plus the controller's
@@ -1138,7 +1189,7 @@ class _Recorder:
 
     def add(self, stepper, lift, force, sub, forces=None):
         r = self.rows
-        r["deflections"].append(dict(stepper.deflections))
+        r["deflections"].append(dict(stepper.deflections, **{ROOT_PITCH: stepper.root_pitch_deg}))
         r["hinges"].append(stepper.hinge_moments(forces))
         rf, rm = stepper.root_loads()
         r["time"].append(stepper.time)
@@ -1158,5 +1209,6 @@ class _Recorder:
                            np.array(r["rf"]), np.array(r["rm"]), r["states"], r["wake"], np.array(r["sub"]),
                            stepper.equilibrium, stepper.settings, stepper.gust, stepper.velocity,
                            stepper.density, stepper.alpha_deg, stepper.dt, stepper.flow.n_wake, timings,
-                           {n: np.array([d[n] for d in r["deflections"]]) for n in stepper.deflections},
+                           {n: np.array([d[n] for d in r["deflections"]])
+                            for n in [*stepper.deflections, *([ROOT_PITCH] if stepper._pitching else [])]},
                            {n: np.array([h[n] for h in r["hinges"]]) for n in stepper.deflections})

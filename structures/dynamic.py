@@ -195,7 +195,7 @@ class GeneralizedAlpha:
         return BeamState(self.beam, state.q, state.qd, qdd, loads=loads, time=time, accel=qdd)
 
     def step(self, state: BeamState, loads: Loads | None = None,
-             guess: BeamState | None = None) -> BeamState:
+             guess: BeamState | None = None, clamp=None) -> BeamState:
         """Advance ``state`` by one step under ``loads`` (applied at the new time).
 
         Pure: ``state`` is not changed, so a coupled code may call it again from the same state
@@ -213,6 +213,12 @@ class GeneralizedAlpha:
             The loads at ``t + dt`` (None: no loads).
         guess : BeamState, optional
             An earlier result of this step (same beam, time ``t + dt``) to start Newton from.
+        clamp : (6,) array_like, optional
+            The clamped node's dofs at ``t + dt`` (m, rad; G): a prescribed motion of the
+            support (a tunnel mount turning the root). Its rates are those of the integrator's
+            kinematics from the clamp's earlier dofs, so the elements at the clamp feel its
+            motion's inertia (all of it, geometrically exact). None: its motion goes on from the
+            state's (a clamp at rest stays there).
 
         Returns
         -------
@@ -234,6 +240,14 @@ class GeneralizedAlpha:
                                   or abs(guess.time - (state.time + h)) > 1e-9 * max(h, abs(guess.time))):
             raise ValueError("guess must be a result of this step (same beam, time t + dt)")
         x = (qdd0 if guess is None else guess.qdd).copy()  # unknown: the new accelerations
+        root = 6 * self.beam.clamped_node + np.arange(6)
+        if clamp is not None:
+            # the clamp's acceleration unknown that puts it at the prescribed dofs
+            target = np.asarray(clamp, dtype=float)
+            if target.shape != (6,) or not np.all(np.isfinite(target)):
+                raise ValueError(f"clamp must be the clamped node's 6 dofs (finite), got shape {target.shape}")
+            a_clamp = (target - q0[root] - h * v0[root] - h * h * (0.5 - beta) * a0[root]) / (beta * h * h)
+            x[root] = ((1 - am) * a_clamp - af * qdd0[root] + am * a0[root]) / (1 - af)
 
         def kinematics(x):
             a1 = (af * qdd0 - am * a0 + (1 - af) * x) / (1 - am)

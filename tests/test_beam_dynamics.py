@@ -236,3 +236,32 @@ def test_singular_iteration_matrix_raises_a_specific_error():
     with pytest.raises(st.SingularMatrixError, match=r"step at t = 0.015625 s: the iteration matrix is singular"):
         integ.step(s0, st.Loads.at_node(beam, beam.tip_node, force=[0, 0, 1.0]))
     assert issubclass(st.SingularMatrixError, st.ConvergenceError)
+
+
+def test_a_prescribed_clamp_rotation_turns_the_beam_with_its_inertia():
+    """A stiff cantilever (first in-plane mode 40 Hz) whose clamp is turned about z by a smooth
+    prescribed history (the tunnel mount's pitch, ``step(clamp=)``): the tip follows the rigid
+    rotation, and the clamp's moment is the rotary inertia ``m L^3 / 3`` times the acceleration
+    (least squares over the run: measured 0.26 %; the beam's own oscillation about it 5 % of
+    the peak)."""
+    length, m = 1.0, 2.0
+    beam = st.Beam.uniform(length=length, n_elements=8, EA=1e7, GA=1e7, GJ=1e4, EI_flap=1e4, EI_edge=1e4,
+                           mass_per_length=m)
+    dt, period, amplitude = 1e-3, 0.5, 0.05
+    integ = st.GeneralizedAlpha(beam, dt=dt, rho_inf=1.0)
+    state = integ.initial(st.BeamState(beam, np.zeros(beam.n_dof)))
+    angle = lambda t: amplitude * (t / period - np.sin(2 * np.pi * t / period) / (2 * np.pi))
+    acceleration = lambda t: amplitude * 2 * np.pi / period**2 * np.sin(2 * np.pi * t / period)
+    moments, accelerations = [], []
+    for k in range(1, 501):
+        state = integ.step(state, None, clamp=[0.0, 0.0, 0.0, 0.0, 0.0, angle(k * dt)])
+        moments.append(st.assembler(beam).reactions(state.q, None, state.qd, state.qdd)[1][2])
+        accelerations.append(acceleration(k * dt))
+    theta = angle(500 * dt)
+    tip = beam.nodes[-1] + state.q[-6:-3]
+    np.testing.assert_allclose(tip, [-length * np.sin(theta), length * np.cos(theta), 0.0], atol=1e-4)
+    np.testing.assert_allclose(state.q[3:6], [0.0, 0.0, theta], atol=1e-14)
+    inertia = np.linalg.lstsq(np.array(accelerations)[:, None], np.array(moments), rcond=None)[0][0]
+    assert inertia == pytest.approx(m * length**3 / 3, rel=0.01)
+    with pytest.raises(ValueError, match="clamp must be the clamped node's 6 dofs"):
+        integ.step(state, None, clamp=[0.0, 1.0])

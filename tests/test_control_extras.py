@@ -73,7 +73,10 @@ def test_inverse_tustin_round_trips_and_the_wing_is_stable(wing_d, wing_c):
     assert back.isdtime(strict=True) and back.dt == wing_d.dt
     # stable below flutter in both time bases: what balred's stable branch needs
     assert np.abs(wing_d.poles()).max() < 1.0 and wing_c.poles().real.max() < 0.0
-    np.testing.assert_allclose(wing_c.dcgain(), wing_d.dcgain(), rtol=1e-9)
+    # the in-plane root loads of the undeformed wing under a vertical gust are round-off (1e-11
+    # of the largest gain): held to the largest gain's scale
+    dc = wing_d.dcgain()
+    np.testing.assert_allclose(wing_c.dcgain(), dc, rtol=1e-9, atol=1e-9 * np.abs(dc).max())
 
 
 def test_balred_meets_the_hankel_error_bound_on_both_time_bases(wing_d, tip_c):
@@ -182,7 +185,13 @@ def test_h2syn_and_hinfsyn_stabilise_and_beat_no_control(plant):
     for s in (0.9, 1.1):
         assert control.norm(plant.lft(_with_gain(K, s)), p=2) > h2
 
-    Kinf, cl_inf, gamma, _ = control.hinfsyn(plant, 1, 1)
+    # python-control's search for the exact optimum is ill-conditioned there (a controller pole
+    # runs off to infinity): on this plant SB10AD reported gamma 0.90 for a closed loop whose
+    # norm is 2.42. stability.timebase.hinfsyn stops the search 1 % short of it (gamma 1.2055,
+    # the closed loop's norm to 1e-5)
+    from stability.timebase import hinfsyn
+
+    Kinf, cl_inf, gamma, _ = hinfsyn(plant, 1, 1, gamma_tol=1e-2)
     assert Kinf.isctime(strict=True) and cl_inf.poles().real.max() < 0.0
     omega = np.logspace(0, 4, 50)
     np.testing.assert_allclose(_response(cl_inf, omega), _response(plant.lft(Kinf), omega),

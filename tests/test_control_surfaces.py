@@ -423,6 +423,40 @@ def test_root_pitch_steady_gains_match_the_nonlinear_statics_at_other_angles():
         assert linear[name] == pytest.approx(value / per_rad, rel=0.025), name
 
 
+@pytest.mark.slow
+def test_a_root_pitch_doublet_linear_against_the_nonlinear_time_march():
+    """A 0.3 deg root-pitch doublet (0.1 s) on the Pazy at 30 m/s, 3 deg. The linear model works
+    in the mount's turning frame (the turned loads, the lattice's rigid turn, the mount's
+    inertia force); the time march turns the beam's clamp itself (``step(clamp=)``): two
+    formulations. Measured peaks within 0.12 % (tip), 0.26 % (root bending), 0.17 % (root
+    shear), 2.1 % (root pitching moment); histories within 1.5, 2.4, 3.9 and 9.2 % of the peak.
+    The pitching moment, mostly the wing's rotary inertia times the mount's acceleration, is
+    where the two time discretisations of that acceleration differ most (backward differences
+    of the pitch against the integrator's kinematics of the clamp): at half the step (12
+    chordwise panels) its history is within 5.3 %."""
+    wing = stability.cases.pazy(n_chord=6, n_span=16)
+    outputs = ["tip_z", "root_Mx", "root_Fz", "root_My"]
+    plant = stability.linear_system(wing, 30.0, alpha_deg=3.0, inputs=["root_pitch"], outputs=outputs)
+    dt = plant.dt
+    schedule = lambda t: _doublet(t, amplitude=0.3, half=0.05)["aileron"]
+    n = int(round(0.25 / dt))
+    linear = _simulate(plant, np.radians([[schedule(k * dt) for k in range(n)]]))
+    hist = stability.gust_response(wing, 30.0, 1.225, 3.0, None, (n - 1) * dt, controls={"root_pitch": schedule},
+                                   rho_inf=1.0)
+    np.testing.assert_allclose(hist.deflections_deg["root_pitch"], [schedule(t) for t in hist.time], atol=1e-12)
+    nonlinear = np.vstack([hist.tip_displacement[:, 2] - hist.tip_displacement[0, 2],
+                           hist.root_moment[:, 0] - hist.root_moment[0, 0],
+                           hist.root_force[:, 2] - hist.root_force[0, 2],
+                           hist.root_moment[:, 1] - hist.root_moment[0, 1]])
+    for j, (name, peak_tol, history_tol) in enumerate((("tip_z", 0.01, 0.03), ("root_Mx", 0.01, 0.04),
+                                                       ("root_Fz", 0.01, 0.06), ("root_My", 0.04, 0.12))):
+        peak = np.abs(nonlinear[j]).max()
+        assert np.abs(linear[j]).max() == pytest.approx(peak, rel=peak_tol), name
+        assert np.abs(linear[j] - nonlinear[j]).max() < history_tol * peak, name
+    with pytest.raises(ValueError, match="the root pitch starts at 0"):
+        stability.AeroelasticStepper(wing, 30.0, 1.225, 3.0, controls={"root_pitch": 1.0})
+
+
 def test_root_pitch_inertia_is_the_wings_rotary_inertia():
     """In near vacuum and far below the first mode, the clamp's pitching moment per mount
     acceleration is the wing's rotary inertia about the pitch axis (the reference line, along
