@@ -227,8 +227,8 @@ def test_internal_load_outputs_match_the_nonlinear_statics(aileron_wing):
 
 def test_a_controller_measures_internal_loads():
     """A controller with one sample of memory, u[k+1] = g y[k], fed an internal load: the
-    deflections it commands are the run's own internal loads (TimeHistory.internal_loads) times
-    the gain, one step later."""
+    deflections it commands (an aileron's and the root pitch's) are the run's own internal loads
+    (TimeHistory.internal_loads) times the gain, one step later."""
     import control
 
     wing = stability.cases.pazy(n_chord=4, n_span=16).replace(
@@ -236,13 +236,15 @@ def test_a_controller_measures_internal_loads():
     gust = aerowarp.OneMinusCosineGust(length=0.5, amplitude=0.3)
     dt = stability.gust_response(wing, 30.0, 1.225, 3.0, gust, 1e-3).dt        # the run's step
     gain = 1e-3     # rad per N m
-    controller = control.ss([[0.0]], [[1.0]], [[gain]], [[0.0]], dt, inputs=["bending_e2@25%"],
-                            outputs=["aileron"])
+    # the same measurement drives the aileron and, at a tenth of the gain, the root pitch
+    controller = control.ss([[0.0]], [[1.0]], [[gain], [0.1 * gain]], [[0.0], [0.0]], dt,
+                            inputs=["bending_e2@25%"], outputs=["aileron", "root_pitch"])
     hist = stability.gust_response(wing, 30.0, 1.225, 3.0, gust, 20 * dt, controller=controller)
     measured = hist.internal_loads(0.25)["bending_e2"]
     expected = np.degrees(gain * (measured[:-1] - measured[0]))
     assert np.abs(expected).max() > 1e-4                        # deg: the gust moved the wing
     np.testing.assert_allclose(hist.deflections_deg["aileron"][1:], expected, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(hist.deflections_deg["root_pitch"][1:], 0.1 * expected, rtol=1e-10, atol=1e-12)
 
 
 def test_signal_selection_and_the_rate_from_the_deflections(aileron_wing):
