@@ -4,7 +4,8 @@ Wing models and cases; the coupled model (:class:`AeroelasticModel`, built once 
 angle and device) and the flight condition (:class:`FlightCondition`); the beam-lattice mapping,
 static aeroelastic equilibrium, the linear aeroelastic model about it (modal structure, linear
 UVLM, Krylov ROM, coupled state space) and flutter sweeps; nonlinear time-domain gust response;
-structural studies of wing beams. The command line (``aerowarp``) is in ``stability.cli``.
+structural studies of wing beams; results as data (``to_xarray``, ``save``, :func:`load`). The
+command line (``aerowarp``) is in ``stability.cli``.
 """
 
 from . import cases
@@ -16,8 +17,9 @@ from .flutter import FlutterEvent, FlutterResult, StructuralModeError, flutter_s
 from .fullorder import FullOrderModes, RomError, full_order_eigenvalues
 from .mapping import StripMap
 from .model import AeroelasticModel, FlightCondition, ModelMismatchError
+from .results import FrequencyResponse, load
 from .settings import CouplingSettings, LinearSettings, StaticSettings
-from .static import (AeroelasticConvergenceError, StaticEquilibrium, section_incidence_deg,
+from .static import (AeroelasticConvergenceError, StaticEquilibrium, StaticSweep, section_incidence_deg,
                      solve_equilibrium, static_equilibrium, static_sweep)
 from .structural import BendingTest, DeformedModes, TorsionTest, bending_test, deformed_modes, torsion_test
 from .timedomain import (AeroelasticStepper, Checkpoint, CheckpointError, StepResult, TimeHistory,
@@ -27,10 +29,11 @@ from .wing import WingModel
 __all__ = [
     "AeroelasticConvergenceError", "AeroelasticModel", "AeroelasticStepper", "BendingTest", "Checkpoint",
     "CheckpointError", "ControlSurface", "ConvergenceStudy", "CouplingSettings", "DeformedModes", "FlightCondition",
-    "FlutterEvent", "FlutterResult", "FullOrderModes", "Interrupted", "LinearModel", "LinearSettings",
-    "ModelMismatchError", "RomError", "StaticEquilibrium", "StaticSettings", "StepResult", "StripMap",
+    "FlutterEvent", "FlutterResult", "FrequencyResponse", "FullOrderModes", "Interrupted", "LinearModel",
+    "LinearSettings", "ModelMismatchError", "RomError", "StaticEquilibrium", "StaticSettings", "StaticSweep",
+    "StepResult", "StripMap",
     "StructuralModeError", "TimeHistory", "TorsionTest", "WingModel", "bending_test", "cases", "convergence_study",
-    "deformed_modes", "flutter_sweep", "full_order_eigenvalues", "gust_response", "linear_model",
+    "deformed_modes", "flutter_sweep", "full_order_eigenvalues", "gust_response", "linear_model", "load",
     "linear_system", "section_incidence_deg", "solve_equilibrium", "static_equilibrium", "static_sweep",
     "torsion_test",
 ]

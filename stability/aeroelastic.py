@@ -95,6 +95,34 @@ class LinearModel:
     full_aero: object = field(default=None, repr=False)
     controls: ControlGains | None = field(default=None, repr=False)
 
+    def frequency_response(self, frequencies_hz, inputs=None, outputs=None):
+        """The discrete model's frequency response between named signals at ``frequencies_hz``
+        (below the Nyquist frequency of ``dt``): a :class:`~stability.results.FrequencyResponse`
+        (``to_xarray()``, ``save``).
+
+        Parameters
+        ----------
+        frequencies_hz : (n_f,) array_like
+            Hz, in [0, 1 / (2 dt)).
+        inputs, outputs : sequence of str or None
+            Signal names (None: all); as :meth:`statespace`.
+        """
+        from .results import FrequencyResponse
+
+        f = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
+        dt = self.system.dt
+        if f.ndim != 1 or not np.all(np.isfinite(f)) or np.any(f < 0) or np.any(f >= 0.5 / dt):
+            raise ValueError(f"frequencies_hz must be in [0, {0.5 / dt:.6g}) Hz (the Nyquist frequency of "
+                             f"dt = {dt:.4g} s), got {frequencies_hz!r}")
+        sys = self.statespace(inputs, outputs)
+        A, B, C, D = (np.asarray(m) for m in (sys.A, sys.B, sys.C, sys.D))
+        eye = np.eye(A.shape[0])
+        response = np.array([C @ np.linalg.solve(np.exp(2j * np.pi * fk * dt) * eye - A, B) + D for fk in f])
+        c = self.condition
+        attrs = dict(velocity=self.velocity, dt=dt) if c is None else dict(
+            velocity=c.velocity, density=c.density, alpha_deg=c.alpha_deg, dt=dt)
+        return FrequencyResponse(f, response, tuple(sys.output_labels), tuple(sys.input_labels), attrs)
+
     def statespace(self, inputs=None, outputs=None, continuous: bool = False):
         """The coupled system as a ``control.StateSpace`` with the chosen signals (see
         :func:`linear_system`).

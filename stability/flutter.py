@@ -55,6 +55,10 @@ class FlutterEvent:
         The mode's negative damping on the unstable side of the crossing stays within the
         reduced model's error estimate (``FlutterResult.damping_error``) at every speed: the
         reduced model cannot tell whether the mode goes unstable. Not a flutter speed.
+    bracket : (float, float) or None
+        The two speeds of the result between which the crossing is interpolated, m/s: adjacent
+        speeds of the sweep, or with ``flutter_sweep(refine=True)`` the final bracket of the
+        bisection (at most ``refine_tol`` wide). None for a divergence.
     """
 
     speed: float
@@ -63,6 +67,7 @@ class FlutterEvent:
     kind: str
     mode: int
     uncertain: bool = False
+    bracket: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -93,6 +98,9 @@ class FlutterResult:
     verified : (n_v, n_modes) bool or None
         Where the damping is the full-order model's (``flutter_sweep(verify=True)``: the modes
         whose damping's sign the reduced model could not decide).
+    refined : (n_v,) bool or None
+        The speeds that ``flutter_sweep(refine=True)`` added to bisect the events (False: the
+        speeds asked for); None without refinement.
     """
 
     velocities: np.ndarray
@@ -107,6 +115,7 @@ class FlutterResult:
     damping_error: np.ndarray | None = None
     verified: np.ndarray | None = None
     mode_shares: np.ndarray | None = None
+    refined: np.ndarray | None = None
 
     @property
     def mode_types(self) -> list:
@@ -180,6 +189,20 @@ class FlutterResult:
     def uncertain_events(self) -> list:
         """The events whose damping stays within the reduced model's error estimate."""
         return [e for e in self.onsets if e.uncertain]
+
+    def to_xarray(self):
+        """The sweep as an ``xarray.Dataset`` (:mod:`stability.results`: dims ``velocity``,
+        ``mode``, ``eigenvalue``, ``share``, ``event``; units in attrs)."""
+        from .results import flutter_dataset
+
+        return flutter_dataset(self)
+
+    def save(self, path):
+        """Write :meth:`to_xarray` to ``path`` ('.nc': NetCDF, '.zarr': Zarr); ``stability.load``
+        reads it back."""
+        from .results import save
+
+        return save(self, path)
 
     def summary(self) -> str:
         if not self.onsets:
@@ -307,7 +330,7 @@ def find_events(velocities: np.ndarray, damping: np.ndarray, frequency_hz: np.nd
                 uncertain = (_stays_within_error(d, err[:, j], i + 1, 1) if kind == "onset"
                              else _stays_within_error(d, err[:, j], i, -1))
                 events.append(FlutterEvent(lerp(v), lerp(frequency_hz[:, j]), lerp(tip), kind, j,
-                                           uncertain))
+                                           uncertain, (float(v[i]), float(v[i + 1]))))
     return sorted(events, key=lambda e: e.speed)
 
 
@@ -380,6 +403,8 @@ def flutter_sweep(
     settings=None,
     verify: bool = True,
     equilibrium=None,
+    refine: bool = False,
+    refine_tol: float = 0.05,
     **options,
 ) -> FlutterResult:
     """Eigenvalues of the linear aeroelastic system over ``velocities``, tracked modes, damping
@@ -390,6 +415,17 @@ def flutter_sweep(
     one is reduced (:func:`_deformed_sweep`); ``deformed=False`` linearises the undeformed wing
     once, at the median speed, and rescales that model to every speed
     (:func:`~stability.aeroelastic.rescaled`).
+
+    ``refine=True`` then bisects every event: the two speeds around it bracket it, a model is
+    made at the bracket's midpoint (deformed: its static equilibrium continued from the lower
+    bracketing speed's, the direction the sweep came from; undeformed: the rescaled model), the
+    modes are tracked again over all the speeds so far, and the half that holds the sign change
+    is kept, until every bracket is at most ``refine_tol`` wide; all events are bisected at
+    once, round by round, and an event that the re-tracking moves or adds is bisected alike.
+    Each event is then interpolated inside its final bracket (:attr:`FlutterEvent.bracket`),
+    and the added speeds are in the result's arrays (:attr:`FlutterResult.refined`). About
+    ``log2(step / refine_tol)`` models per event (7 from a 4 m/s step to 0.05 m/s). An event
+    the given speeds miss (a mode unstable over less than one step) is not found.
 
     Parameters
     ----------
@@ -419,6 +455,10 @@ def flutter_sweep(
         Where a tracked mode's damping is within its error estimate (the reduced model cannot
         tell its sign), solve the full-order model for that eigenvalue
         (:func:`~stability.fullorder.solve_full_order`) and use it (``FlutterResult.verified``).
+    refine : bool
+        Bisect each event's bracket after the pass over ``velocities`` (see above).
+    refine_tol : float
+        m/s, the width of the final bracket of each event with ``refine``; positive.
     settings : LinearSettings or None
         Of each speed's linear model. The default leaves the gust's response out of the error
         control (``gust_tol=None``: eigenvalues need none of it) and keeps the Krylov ROM in a
@@ -440,6 +480,10 @@ def flutter_sweep(
     velocities = np.asarray(velocities, dtype=float)
     if velocities.ndim != 1 or velocities.size < 2 or np.any(np.diff(velocities) <= 0):
         raise ValueError("velocities must be an increasing 1-D array of at least two speeds")
+    if not (isinstance(refine_tol, (int, float, np.integer, np.floating)) and np.isfinite(refine_tol)
+            and refine_tol > 0):
+        raise ValueError(f"refine_tol must be a positive speed (m/s), got {refine_tol!r}")
+    refine_tol = float(refine_tol)
     model = as_model(wing, alpha_deg, device, "flutter_sweep")
     if settings is None:
         settings = (LinearSettings(balance_tol=None, gust_tol=None) if deformed
@@ -482,6 +526,7 @@ def flutter_sweep(
     speeds = tqdm(velocities, desc=f"flutter, {model.alpha_deg:g} deg", unit="speed", disable=not progress,
                   leave=False)
     base, results, stop = None, [], None
+    equilibria = []         # a deformed sweep's, per finished speed (where refine continues them)
     if equilibrium is not None:
         if not deformed:
             raise ValueError("flutter_sweep: equilibrium= starts a deformed sweep's static solves; "
@@ -493,9 +538,8 @@ def flutter_sweep(
         base = linear_model(model, float(np.median(velocities)), density, deformed=False, gravity=gravity,
                             settings=settings)
 
-        def speed(i, estimate: bool):
+        def speed_at(v: float, estimate: bool):
             """One speed of the rescaled model, with its error estimate and verification."""
-            v = float(velocities[i])
             t0 = time.perf_counter()
             system = rescaled(base, v)
             full = rescaled_aero(base, v) if estimate else None
@@ -504,6 +548,9 @@ def flutter_sweep(
             return (modes(system, v, error, full), 0.0,
                     {"coupling": t1 - t0 if error is None else 0.0,
                      "error_estimate": t1 - t0 if error is not None else 0.0})
+
+        def speed(i, estimate: bool):
+            return speed_at(float(velocities[i]), estimate)
 
         # the model is held to the tolerance across the range (reduce's checks); the estimate is
         # made at RESCALED_ESTIMATES speeds spread over the sweep and then at the two speeds
@@ -531,14 +578,47 @@ def flutter_sweep(
             except KeyboardInterrupt as err:
                 stop = ("interrupted", float(v), err)
     else:
-        stop = _deformed_sweep(model, speeds, density, gravity, settings, modes, results, equilibrium)
+        stop = _deformed_sweep(model, speeds, density, gravity, settings, modes, results, equilibrium,
+                               equilibria if refine else None)
     info = dict(density=float(density), alpha_deg=model.alpha_deg, deformed=bool(deformed), n_modes=n_modes,
                 gravity=bool(gravity), device=model.device, linear=settings)
     if base is not None:
         info["linearisation_timings"] = base.timings
     if stop is not None and not results:
         raise stop[2]           # nothing finished to keep
-    result = _assemble(velocities[:len(results)], results, info, model)
+    done = velocities[:len(results)]
+    if refine and done.size >= 2 and (stop is None or stop[0] == "diverged"):
+        if deformed:
+            def compute(new, starts):
+                out, eqs = [], []
+                found = _deformed_sweep(model, new, density, gravity, settings, modes, out, None, eqs, starts)
+                return out, eqs, found
+        else:
+            def compute(new, starts):
+                out = []
+                try:
+                    with aerowarp.blas_threads(model.device):
+                        for v in new:
+                            out.append(speed_at(float(v), control))
+                except KeyboardInterrupt as err:
+                    return out, [None] * len(out), ("interrupted", float(v), err)
+                return out, [None] * len(out), None
+        states = equilibria if deformed else [None] * done.size
+        bar = tqdm(desc=f"refining, {model.alpha_deg:g} deg", unit="speed", disable=not progress, leave=False)
+        try:
+            done, results, added, failed = _refine_events(done, results, states, compute, refine_tol, model, bar)
+        finally:
+            bar.close()
+        step = float(np.median(np.diff(velocities))) if velocities.size > 2 else np.inf
+        info["refinement"] = dict(tol=refine_tol, added=int(np.count_nonzero(added)))
+        result = dataclasses.replace(_assemble(done, results, info, model, step), refined=np.array(added))
+        if failed is not None and failed[0] == "interrupted":
+            raise Interrupted(f"at {failed[1]:g} m/s (refining)", result) from failed[2]
+        if failed is not None:
+            warnings.warn(f"flutter_sweep: the static equilibrium failed at {failed[1]:g} m/s while "
+                          f"refining ({failed[2]}); the events keep the brackets they had", stacklevel=2)
+    else:
+        result = _assemble(done, results, info, model)
     if stop is None:
         return result
     kind, speed, err = stop
@@ -565,10 +645,11 @@ def _bracket(velocities: np.ndarray, speed: float) -> tuple:
     return i, i + 1
 
 
-def _assemble(velocities: np.ndarray, results: list, info: dict, model) -> FlutterResult:
+def _assemble(velocities: np.ndarray, results: list, info: dict, model, step: float | None = None
+              ) -> FlutterResult:
     """The FlutterResult of per-speed ``(modes(...), tip, timings)``: modes tracked across the
-    speeds, events located, a warning for an event located across a gap wider than the sweep's
-    step."""
+    speeds, events located, a warning for an event located across a gap wider than 1.5 times the
+    sweep's step (``step``, m/s; None: the median gap)."""
     eigs, picked, shapes, tips, timings, errors, verified, shares = [], [], [], [], [], [], [], []
     for (lam, lam_picked, shape, err, checked, share, t_eig), tip, stage_timings in results:
         shares.append(share)
@@ -592,7 +673,7 @@ def _assemble(velocities: np.ndarray, results: list, info: dict, model) -> Flutt
     events = find_events(velocities, damping, freq, np.array(tips), damping_error=damping_error)
     if velocities.size > 2:
         gaps = np.diff(velocities)
-        step = float(np.median(gaps))
+        step = float(np.median(gaps)) if step is None else step
         for e in events:
             i = int(np.clip(np.searchsorted(velocities, e.speed) - 1, 0, gaps.size - 1))
             if gaps[i] > 1.5 * step:
@@ -605,15 +686,64 @@ def _assemble(velocities: np.ndarray, results: list, info: dict, model) -> Flutt
                          verified if estimated else None, shares)
 
 
+def _refine_events(velocities: np.ndarray, results: list, states: list, compute, tol: float, model, bar):
+    """Bisect the bracket of every event of a sweep until it is at most ``tol`` (m/s) wide.
+
+    Each round tracks the modes over all the speeds so far (:func:`_assemble`), takes the
+    midpoint of every bracket wider than ``tol`` (one for the events of one bracket) and has
+    ``compute(speeds, starts)`` make the models there, ``starts`` the states (equilibria, or
+    None) of the speed below each; it returns the per-speed results, their states and None or
+    where it stopped (as :func:`_deformed_sweep`). The rounds are capped at twice the halvings
+    the widest gap needs, plus two (an event the re-tracking moves starts its halving again).
+
+    Returns the speeds, results, a mask of the added speeds (all sorted by speed) and None or
+    where ``compute`` stopped.
+    """
+    import bisect
+
+    v, res, sts = [float(x) for x in velocities], list(results), list(states)
+    added = [False] * len(v)
+    widest = float(np.max(np.diff(v)))
+    rounds = 2 * int(np.ceil(np.log2(max(widest / tol, 1.0)))) + 2
+    for _ in range(rounds):
+        with warnings.catch_warnings():     # the final assembly warns
+            warnings.simplefilter("ignore")
+            events = _assemble(np.array(v), res, {}, model).onsets
+        wide = [e.bracket for e in events if e.bracket is not None and e.bracket[1] - e.bracket[0] > tol]
+        if not wide:
+            break
+        left = sum(int(np.ceil(np.log2((hi - lo) / tol))) for lo, hi in set(wide))
+        bar.total = bar.n + left
+        bar.refresh()
+        mids = sorted({0.5 * (lo + hi) for lo, hi in wide})
+        below = [bisect.bisect_left(v, m) - 1 for m in mids]
+        new, new_states, stop = compute(mids, [sts[i] for i in below])
+        for m, r, s in zip(mids, new, new_states):
+            k = bisect.bisect_left(v, m)
+            v.insert(k, m)
+            res.insert(k, r)
+            sts.insert(k, s)
+            added.insert(k, True)
+        bar.update(len(new))
+        if stop is not None:
+            return np.array(v), res, added, stop
+    else:
+        warnings.warn(f"flutter_sweep: an event's bracket is still wider than refine_tol = {tol:g} m/s "
+                      f"after {rounds} rounds of bisection (the tracking moves it)", stacklevel=3)
+    return np.array(v), res, added, None
+
+
 def _deformed_sweep(model, speeds, density: float, gravity: bool, settings, modes, results: list,
-                    start=None):
+                    start=None, equilibria: list | None = None, starts: list | None = None):
     """The deformed sweep as a two-stage pipeline over the speeds: the main thread solves the
     equilibrium and builds the full-order linear model of one speed (Warp kernels, its own CPU
     threads) while a worker reduces, couples and solves the eigenvalue problem of the speed
     before (dense algebra on one BLAS thread), so the two share the cores. Each equilibrium
     starts from the previous one, as in a plain loop; the results are the same.
 
-    Appends, per finished speed, ``(modes(...), tip deflection, timings)`` to ``results``.
+    Appends, per finished speed, ``(modes(...), tip deflection, timings)`` to ``results`` (and its
+    static equilibrium to ``equilibria``, if given). With ``starts`` (one equilibrium per speed)
+    each speed's static solve starts from its own, not from the previous speed's.
     Returns None, or where the sweep stopped early: ``("interrupted" or "diverged", speed, error)``
     (Ctrl-C or SIGTERM; a static equilibrium that failed), the speeds before it finished."""
     from concurrent.futures import ThreadPoolExecutor
@@ -630,7 +760,9 @@ def _deformed_sweep(model, speeds, density: float, gravity: bool, settings, mode
 
     eq, futures, stop = start, [], None
     with aerowarp.blas_threads(model.device), ThreadPoolExecutor(max_workers=1) as pool:
-        for v in speeds:
+        for k, v in enumerate(speeds):
+            if starts is not None:
+                eq = starts[k]
             try:
                 stage = linearise(model, model.condition(v, density, gravity), settings, True, eq)
             except AeroelasticConvergenceError as err:
@@ -640,6 +772,8 @@ def _deformed_sweep(model, speeds, density: float, gravity: bool, settings, mode
                 stop = ("interrupted", float(v), err)
                 break
             eq = stage.equilibrium
+            if equilibria is not None:
+                equilibria.append(eq)
             if futures:
                 futures[-1].result()    # at most two speeds in flight: one reducing, one building
             futures.append(pool.submit(finish, stage))

@@ -38,7 +38,7 @@ from .mapping import span_nodes
 from .model import (MAX_INCIDENCE_DEG, STALL_WARNING, AeroelasticModel, FlightCondition, as_model)
 from .settings import StaticSettings, resolve
 
-__all__ = ["StaticEquilibrium", "static_equilibrium", "static_sweep", "solve_equilibrium",
+__all__ = ["StaticEquilibrium", "StaticSweep", "static_equilibrium", "static_sweep", "solve_equilibrium",
            "AeroelasticConvergenceError", "section_incidence_deg"]
 
 log = logging.getLogger(__name__)
@@ -194,6 +194,20 @@ class StaticEquilibrium:
             return np.degrees(np.arctan2(np.dot(np.cross(stream, chord), e1), np.dot(stream, chord)))
 
         return float(incidence(self.beam_state.C_GB) - incidence(self.beam.frames))
+
+    def to_xarray(self):
+        """The equilibrium as an ``xarray.Dataset`` (:mod:`stability.results`: dims ``node``,
+        ``axis``, ``load``, ``chord_vertex``, ``span_vertex``, ``iteration``; units in attrs)."""
+        from .results import static_dataset
+
+        return static_dataset(self)
+
+    def save(self, path):
+        """Write :meth:`to_xarray` to ``path`` ('.nc': NetCDF, '.zarr': Zarr); ``stability.load``
+        reads it back."""
+        from .results import save
+
+        return save(self, path)
 
     def internal_loads(self, span_fraction) -> dict:
         """The internal loads at ``span_fraction`` of the reference line (``structures.internal_loads``):
@@ -500,6 +514,21 @@ def _iterate(model: AeroelasticModel, condition: FlightCondition, settings: Stat
     )
 
 
+class StaticSweep(list):
+    """The equilibria of :func:`static_sweep`, one per speed (a list), with ``to_xarray()`` (the
+    equilibria's data along ``velocity``) and ``save(path)``."""
+
+    def to_xarray(self):
+        from .results import sweep_dataset
+
+        return sweep_dataset(self)
+
+    def save(self, path):
+        from .results import save
+
+        return save(self, path)
+
+
 def static_sweep(wing, speeds, alpha_deg: float | None = None, density: float = 1.225,
                  gravity: bool = False, progress: bool = False, label: str = "",
                  device: str | None = None, settings: StaticSettings | None = None,
@@ -532,13 +561,14 @@ def static_sweep(wing, speeds, alpha_deg: float | None = None, density: float = 
 
     Returns
     -------
-    list of StaticEquilibrium, one per speed.
+    StaticSweep
+        A list of StaticEquilibrium, one per speed (``to_xarray()``, ``save(path)``).
     """
     from tqdm import tqdm
 
     model = as_model(wing, alpha_deg, device, "static_sweep")
     settings = resolve(StaticSettings, settings, options, "static_sweep")
-    out, eq, cache = [], None, aerowarp.SteadyCache(warm_start=True)
+    out, eq, cache = StaticSweep(), None, aerowarp.SteadyCache(warm_start=True)
     bar = tqdm(list(speeds), desc=label or model.wing.name, unit="speed", disable=not progress, leave=False)
     for v in bar:
         eq = solve_equilibrium(model, model.condition(v, density, gravity), settings, eq, cache)

@@ -799,6 +799,20 @@ class TimeHistory:
         """The FlightCondition of the run (the equilibrium's)."""
         return self.equilibrium.condition
 
+    def to_xarray(self):
+        """The run as an ``xarray.Dataset`` (:mod:`stability.results`: dims ``time``, ``axis``,
+        ``node``, ``surface``; units in attrs)."""
+        from .results import history_dataset
+
+        return history_dataset(self)
+
+    def save(self, path):
+        """Write :meth:`to_xarray` to ``path`` ('.nc': NetCDF, '.zarr': Zarr); ``stability.load``
+        reads it back."""
+        from .results import save
+
+        return save(self, path)
+
     def internal_loads(self, span_fraction) -> dict:
         """The internal loads at ``span_fraction`` of the reference line at every output step
         (``structures.internal_loads``; see ``StaticEquilibrium.internal_loads``): ``axial``,

@@ -56,6 +56,18 @@ def test_command_line_static(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "tip displacement (m, G)" in text and "root reaction" in text
     assert (tmp_path / "static_equilibrium.png").stat().st_size > 10_000
+    data = stability.load(tmp_path / "static_equilibrium.nc")      # the data beside the plot
+    assert data.attrs["velocity"] == 20.0 and data["tip_displacement"].sel(axis="z") > 0
+
+
+def test_command_line_gust(tmp_path, capsys):
+    assert cli_main(["gust", "--velocity", "30", "--duration", "0.01", "--n-chord", "4", "--n-span", "16",
+                     "--no-progress", "--out", str(tmp_path)]) == 0
+    assert "gust_response.nc" in capsys.readouterr().out
+    data = stability.load(tmp_path / "gust_response.nc")       # the data beside the plot and the CSV
+    assert data["time"].size > 5 and data["tip_displacement"].dims == ("time", "axis")
+    assert (tmp_path / "gust_response.png").stat().st_size > 10_000
+    assert (tmp_path / "gust_response.csv").is_file()
 
 
 def test_command_line_rejects_unknown_options():
@@ -79,6 +91,9 @@ def test_command_line_flutter(tmp_path, capsys):
     assert np.any((damping[0] > 0) & (damping[-1] < 0))    # a mode crosses zero damping
     for name in ("flutter_vg.png", "flutter_root_locus.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+    data = stability.load(tmp_path / "flutter.nc")
+    np.testing.assert_array_equal(data["velocity"].values, [50.0, 55.0, 60.0, 65.0, 70.0])
+    np.testing.assert_allclose(data["damping"].values, damping, rtol=1e-5)      # the CSV's 6 digits
     with pytest.raises(SystemExit):
         cli_main(["flutter", "--speeds", "70", "50", "5"])
 

@@ -58,7 +58,8 @@ def run_static(args) -> None:
     ax = eq.plot()
     path = args.out / "static_equilibrium.png"
     ax.figure.savefig(path, dpi=120)
-    print(f"  plot: {path.resolve()}")
+    data = eq.save(args.out / "static_equilibrium.nc")
+    print(f"  data: {data.resolve()} (stability.load); plot: {path.resolve()}")
 
 
 def run_flutter(args) -> None:
@@ -103,13 +104,14 @@ def _write_flutter(res, args, wing, kind: str, note: str | None = None) -> None:
     plt = pyplot()
     axes = plot_vg(res, max_frequency_hz=args.max_frequency)
     axes[0].set_title(f"{wing.name}, {args.alpha:g} deg, {kind}" + (" (partial)" if note else ""))
+    res.save(args.out / "flutter.nc")
     axes[0].figure.savefig(args.out / "flutter_vg.png", dpi=120)
     plt.close(axes[0].figure)
     ax = plot_root_locus(res, max_frequency_hz=args.max_frequency)
     ax.figure.savefig(args.out / "flutter_root_locus.png", dpi=120)
     plt.close(ax.figure)
-    print(f"  damping and frequency per mode: {path.resolve()}; plots flutter_vg.png, "
-          "flutter_root_locus.png" + (f" ({note})" if note else ""))
+    print(f"  damping and frequency per mode: {path.resolve()}; all of the sweep: flutter.nc "
+          "(stability.load); plots flutter_vg.png, flutter_root_locus.png" + (f" ({note})" if note else ""))
 
 
 _GUSTS = ("1-cos", "sharp", "harmonic", "turbulence")
@@ -205,4 +207,5 @@ def _write_gust(hist: TimeHistory, args, note: str | None = None) -> None:
     png = args.out / "gust_response.png"
     fig.savefig(png, dpi=120)
     plt.close(fig)
-    print(f"data: {path.resolve()}; plot: {png.resolve()}" + (f" ({note})" if note else ""))
+    data = hist.save(args.out / "gust_response.nc")
+    print(f"data: {path.resolve()}, {data.name} (stability.load); plot: {png.resolve()}" + (f" ({note})" if note else ""))
