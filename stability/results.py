@@ -8,7 +8,8 @@ any saved result back as the same ``xarray.Dataset``, bit for bit:
   components), ``chord_vertex``, ``span_vertex``, ``iteration``;
 - ``StaticSweep`` (what :func:`~stability.static_sweep` returns): the same with ``velocity``;
 - ``TimeHistory``: ``time``, ``axis``, ``node``, ``surface``;
-- ``FlutterResult``: ``velocity``, ``mode``, ``eigenvalue``, ``share`` and ``event``;
+- ``FlutterResult``: ``velocity``, ``mode``, ``eigenvalue``, ``share``, ``event`` and ``side``
+  (an event's bracket);
 - ``FrequencyResponse`` (``LinearModel.frequency_response``): ``frequency``, ``output``, ``input``.
 
 The file format follows the path: ``.nc`` is NetCDF-4 (written with h5netcdf), ``.zarr`` a Zarr
@@ -327,7 +328,10 @@ def flutter_dataset(result):
     n_v, n_modes = result.damping.shape
     events = list(result.onsets)
     coords = {"velocity": variable("velocity", result.velocities, "m/s"), "mode": np.arange(n_modes),
-              "eigenvalue": np.arange(result.eigenvalues.shape[1]), "event": np.arange(len(events))}
+              "eigenvalue": np.arange(result.eigenvalues.shape[1]), "event": np.arange(len(events)),
+              "side": ["low", "high"]}
+    brackets = np.array([(np.nan, np.nan) if getattr(e, "bracket", None) is None else e.bracket
+                         for e in events], dtype=float).reshape(len(events), 2)
     data = {
         "damping": variable(("velocity", "mode"), result.damping, "1", "damping ratio of each tracked mode"),
         "frequency_hz": variable(("velocity", "mode"), result.frequency_hz, "Hz"),
@@ -342,7 +346,12 @@ def flutter_dataset(result):
         "event_mode": variable("event", np.array([e.mode for e in events], dtype=np.int64), "1"),
         "event_uncertain": variable("event", np.array([bool(e.uncertain) for e in events], dtype=np.int8), "1",
                                     "1: the negative damping stays inside the error estimate"),
+        "event_bracket": variable(("event", "side"), brackets, "m/s",
+                                  "the two speeds the crossing is interpolated between (NaN: none)"),
     }
+    if getattr(result, "refined", None) is not None:
+        data["refined"] = variable("velocity", np.asarray(result.refined, dtype=np.int8), "1",
+                                   "1: a speed added by the bisection of an event")
     if result.damping_error is not None:
         data["damping_error"] = variable(("velocity", "mode"), result.damping_error, "1")
     if result.verified is not None:

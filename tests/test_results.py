@@ -42,7 +42,7 @@ DIMS = {
     "sweep": {"velocity", "node", "axis", "load", "chord_vertex", "span_vertex", "iteration"},
     "history": {"time", "axis", "node", "surface"},
     "response": {"frequency", "output", "input"},
-    "flutter": {"velocity", "mode", "eigenvalue", "event", "share"},
+    "flutter": {"velocity", "mode", "eigenvalue", "event", "share", "side"},
 }
 
 
