@@ -558,6 +558,12 @@ def _continuous_image(sys):
     return _matrices(to_continuous(work)), T
 
 
+def _design_matrices(sys, discrete: bool):
+    """The matrices a continuous-time design works on: the system's own, or for a discrete one
+    its bilinear equivalent's; and the map's T (None for a continuous system)."""
+    return _continuous_image(sys) if discrete else (_matrices(sys), None)
+
+
 def _discrete_image(A, B, C, D, T: float, what: str):
     """The forward Tustin map at T, the exact inverse of :func:`to_continuous`:
     ``Q = (I - A T/2)^-1``, ``A_d = Q (I + A T/2)``, ``B_d = T Q B``, ``C_d = C Q``,
@@ -653,10 +659,7 @@ def balred(sys: control.StateSpace, orders, method: str = "truncate"):
     _require_slycot("balred")
     from slycot import ab09md, ab09nd
 
-    if discrete:
-        (A, B, C, D), T = _continuous_image(sys)
-    else:
-        A, B, C, D = _matrices(sys)
+    (A, B, C, D), T = _design_matrices(sys, discrete)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     reduced = []
     for order in order_list:
@@ -959,10 +962,7 @@ def hinfsyn(P: control.StateSpace, n_measurements: int, n_controls: int, *,
     from slycot import sb10ad
     from slycot.exceptions import SlycotArithmeticError
 
-    if discrete:
-        (A, B, C, D), T = _continuous_image(P)
-    else:
-        A, B, C, D = _matrices(P)
+    (A, B, C, D), T = _design_matrices(P, discrete)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     start = 1e100 if gamma_max is None else float(gamma_max)
     try:
