@@ -296,7 +296,7 @@ def linearise(model: AeroelasticModel, condition: FlightCondition, settings: Lin
                  else uniform_gust_map(n_v))
     if controls is None:
         projected = lin.project((structure.vertex_gain, structure.vertex_gain, gust_maps),
-                                np.vstack([structure.ring_force_gain, structure.root_force_gain]))
+                                np.vstack([structure.ring_force_gain, structure.reaction_gain]))
     else:
         projected = _project_with_controls(lin, structure, controls, gust_maps)
     if settings.convected_gust:
@@ -315,7 +315,7 @@ def _project_with_controls(lin, structure: ModalStructure, controls: ControlGain
     n, m = structure.n_modes, controls.n_controls
     moving = np.hstack([structure.vertex_gain, controls.vertex])
     # the moving inputs: the surfaces' deflections, then the root pitch's rigid turn
-    out = np.vstack([structure.ring_force_gain, structure.root_force_gain, controls.hinge_force_gain])
+    out = np.vstack([structure.ring_force_gain, structure.reaction_gain, controls.hinge_force_gain])
     natural = lin.project((moving, moving, gust_maps), out)
     # natural column order [eta, delta, eta', delta', gust] -> [eta, eta', delta, delta', gust]
     p = natural.B_natural.shape[1]

@@ -198,8 +198,17 @@ class FlutterResult:
         return flutter_dataset(self)
 
     def save(self, path):
-        """Write :meth:`to_xarray` to ``path`` ('.nc': NetCDF, '.zarr': Zarr); ``stability.load``
-        reads it back."""
+        """Write :meth:`to_xarray` to ``path``; ``stability.load`` reads it back.
+
+        Parameters
+        ----------
+        path : str or path-like
+            A '.nc' file (NetCDF-4) or a '.zarr' store.
+
+        Returns
+        -------
+        pathlib.Path
+        """
         from .results import save
 
         return save(self, path)

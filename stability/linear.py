@@ -67,11 +67,13 @@ class ModalStructure:
     tip_gain : (3, n_modes) tip displacement (m, G) per modal coordinate.
     root_stiffness : (6, n_modes) change of the clamp's reaction (force N, moment N m about the
         root, G) per modal coordinate from the beam's elastic forces and the load stiffness.
-    root_force_gain : (6, 3 n_v) the reaction's direct aerodynamic part (G): minus the clamp
-        node's share of forces at the ring vertices, plus the clamp's reaction to the static
-        deflection under them that the modes miss (the mode-acceleration method's static
-        correction: without it the reaction converges slowly with the modes, its in-plane
-        force most).
+    root_force_gain : (6, 3 n_v) minus the clamp node's share of forces at the ring vertices:
+        the reaction's direct aerodynamic part (G), the exact derivative at a given deflection.
+    root_correction : (6, 3 n_v) the clamp's reaction to the static deflection under forces at
+        the ring vertices that the modes miss (the mode-acceleration method's static
+        correction), which the coupled models add to ``root_force_gain``: without it the
+        reaction converges slowly with the modes, its in-plane force most.
+    reaction_gain : (6, 3 n_v) their sum, the coupled models' reaction per ring-vertex force.
     root_mass : (6, n_modes) change of the clamp's reaction per modal acceleration (kg, kg m):
         the consistent mass coupling of the elements at the clamp.
     beam, state, strips : what it was built from.
@@ -97,6 +99,11 @@ class ModalStructure:
     strips: StripMap
     stiffness: object = field(default=None, repr=False)
     root_rows: np.ndarray | None = field(default=None, repr=False)
+    root_correction: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def reaction_gain(self) -> np.ndarray:
+        return self.root_force_gain if self.root_correction is None else self.root_force_gain + self.root_correction
 
     @classmethod
     def build(cls, beam: st.Beam, state: st.BeamState, strips: StripMap, ring_forces: np.ndarray | None,
@@ -136,13 +143,14 @@ class ModalStructure:
         # the static deflection under the aerodynamic forces that the modes miss
         loads = np.asarray((J.T @ P).todense())
         residual = spla.splu(sp.csc_matrix(K)).solve(loads) - phi @ np.linalg.solve(Kr, phi.T @ loads)
-        root_force_gain = root_force_gain + K_root @ residual
+        root_correction = K_root @ residual
         tip = 6 * beam.tip_node + np.arange(3)
         full = np.zeros((beam.n_dof, n_modes))
         full[free] = phi
         M_root = st.assembler(beam).clamped_mass_rows(state.q)
         return cls(Mr, Cr, Kr, freq, phi, vertex_gain, force_gain, ring_force_gain, full[tip],
-                   K_root @ phi, root_force_gain, M_root @ phi, beam, state, strips, K, K_root)
+                   K_root @ phi, root_force_gain, M_root @ phi, beam, state, strips, K, K_root,
+                   root_correction)
 
     @property
     def n_modes(self) -> int:
@@ -164,7 +172,7 @@ class ModalStructure:
     def reaction_of(self, lattice_forces: np.ndarray, jacobian=None) -> np.ndarray:
         """(6,) the clamp's reaction (N, N m, G) to forces at the lattice vertices held on the
         structure statically, beyond what the modes carry to it: minus the clamp node's share,
-        plus the reaction of the deflection the modes miss (as ``root_force_gain`` for the
+        plus the reaction of the deflection the modes miss (as ``reaction_gain`` for the
         aerodynamic forces).
 
         Parameters
@@ -467,7 +475,7 @@ class RootPitch:
         else:
             turned = -np.cross(a, ring_forces.reshape(-1, 3)).ravel()
             modal_force = structure.ring_force_gain @ turned
-            root_force = structure.root_force_gain @ turned
+            root_force = structure.reaction_gain @ turned
         # the turned steady loads as generalised forces on the free dofs
         P = ring_transpose_matrix(*(d - 1 for d in strips.offsets_B.shape[:2]))
         loads = np.zeros(free.size) if ring_forces is None else strips.jacobian(state)[:, free].T @ (P @ turned)
@@ -486,7 +494,7 @@ class RootPitch:
         if np.any(loads):
             residual[free] = structure.residual_deflection(loads)
         # the reaction's correction of the turned aerodynamic forces is in root_force (through
-        # structure.root_force_gain); that of the turned gravity here
+        # structure.reaction_gain); that of the turned gravity here
         root_residual = (structure.root_rows @ structure.residual_deflection(gravity_forces) if np.any(gravity_forces)
                          else np.zeros(6))
         # and of the mount's inertia force on the wing

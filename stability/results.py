@@ -227,7 +227,13 @@ class FrequencyResponse:
         return xr.Dataset(data, coords, attrs=attrs_of(kind="frequency_response", **self.attrs))
 
     def save(self, path) -> pathlib.Path:
-        """Write it as NetCDF ('.nc') or Zarr ('.zarr'); :func:`stability.load` reads it back."""
+        """Write :meth:`to_xarray` to ``path``; :func:`stability.load` reads it back.
+
+        Parameters
+        ----------
+        path : str or path-like
+            A '.nc' file (NetCDF-4) or a '.zarr' store.
+        """
         return save(self, path)
 
 

@@ -139,7 +139,7 @@ def couple(structure: ModalStructure, aero_A: np.ndarray, aero_B: np.ndarray, ae
     """Couple a modal structure with a discrete aero model whose inputs are ``[eta (n), eta' (n),
     exogenous (n_gust)]`` (the exogenous inputs: control deflections and rates, the gust) and
     whose outputs are the ``n`` modal forces (see the module docstring), optionally followed by
-    the 6 components of the root's aerodynamic share (``structure.root_force_gain``), which add
+    the 6 components of the root's aerodynamic share (``structure.reaction_gain``), which add
     the clamp's reaction to the outputs (``root_Fx .. root_Mz``: N and N m about the root, G
     frame: the elastic part through ``structure.root_stiffness``, the inertia of the elements at
     the clamp through ``structure.root_mass`` times the modal accelerations of the equations of

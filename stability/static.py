@@ -203,8 +203,17 @@ class StaticEquilibrium:
         return static_dataset(self)
 
     def save(self, path):
-        """Write :meth:`to_xarray` to ``path`` ('.nc': NetCDF, '.zarr': Zarr); ``stability.load``
-        reads it back."""
+        """Write :meth:`to_xarray` to ``path``; ``stability.load`` reads it back.
+
+        Parameters
+        ----------
+        path : str or path-like
+            A '.nc' file (NetCDF-4) or a '.zarr' store.
+
+        Returns
+        -------
+        pathlib.Path
+        """
         from .results import save
 
         return save(self, path)
@@ -519,11 +528,23 @@ class StaticSweep(list):
     equilibria's data along ``velocity``) and ``save(path)``."""
 
     def to_xarray(self):
+        """The sweep as an ``xarray.Dataset``: the equilibria's data along ``velocity``."""
         from .results import sweep_dataset
 
         return sweep_dataset(self)
 
     def save(self, path):
+        """Write :meth:`to_xarray` to ``path``; ``stability.load`` reads it back.
+
+        Parameters
+        ----------
+        path : str or path-like
+            A '.nc' file (NetCDF-4) or a '.zarr' store.
+
+        Returns
+        -------
+        pathlib.Path
+        """
         from .results import save
 
         return save(self, path)
