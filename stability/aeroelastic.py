@@ -28,7 +28,7 @@ import aerowarp
 
 from .linear import ControlGains, ModalStructure
 from .model import AeroelasticModel, FlightCondition, as_model
-from .fullorder import RomError, estimate_rom_error, response_errors
+from .fullorder import ResponseCheck, RomError, estimate_rom_error
 from .reduction import (ConvectedGustSystem, KrylovBasis, WakeProfiles, balanced_truncation,
                         convected_gust_maps, uniform_gust_map)
 from .settings import LinearSettings, StaticSettings, resolve
@@ -358,7 +358,7 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
         surface's deflection with its rate) at the check points: per point the largest over the inputs, the
         largest overall, and the full-order states of the inputs at every point (inputs major)."""
         start = time.perf_counter()
-        results = response_errors(projected, r, checks, exogenous, checked_rows)
+        results = responses.errors(r, checks)
         spent["error_estimate"] += time.perf_counter() - start
         per_point = np.max([p for p, _, _ in results], axis=0)
         return per_point, float(per_point.max(initial=0.0)), [x for _, _, x in results]
@@ -373,6 +373,8 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
     # hinge moments, local to the surfaces' panels, are reported with their own error
     checked_rows = slice(0, projected.C.shape[0] - n_controls)
     checks = _gust_check_points(structure, projected.dt) if exogenous and gust_tol is not None else None
+    # the full-order responses at the check points, solved once for every model checked there
+    responses = ResponseCheck(projected, exogenous, checked_rows) if checks is not None else None
     # an undeformed model serving a range of speeds (rescaled) is checked across it too
     others = []
     if settings.speed_range is not None and stage.equilibrium is None:
@@ -504,15 +506,18 @@ def _gust_check_points(structure, dt: float) -> np.ndarray:
 
 
 def _refined_checks(points: np.ndarray, bad: np.ndarray) -> np.ndarray:
-    """New check points halfway (in angle) between each failed point and its neighbours."""
+    """New check points halfway (in angle) between each failed point and its neighbours, merged
+    with the old ones (kept as they are: their full-order responses are known), by angle."""
     angle = np.angle(points)
-    new = []
+    new = set()
     for i in np.flatnonzero(bad):
         if i > 0:
-            new.append(0.5 * (angle[i - 1] + angle[i]))
+            new.add(0.5 * (angle[i - 1] + angle[i]))
         if i + 1 < angle.size:
-            new.append(0.5 * (angle[i] + angle[i + 1]))
-    return np.exp(1j * np.unique(np.concatenate([angle, new])))
+            new.add(0.5 * (angle[i] + angle[i + 1]))
+    new = np.array(sorted(new - set(angle.tolist())))
+    merged = np.concatenate([points, np.exp(1j * new)])
+    return merged[np.argsort(np.concatenate([angle, new]), kind="stable")]
 
 
 def _automatic_basis(projected, operator, structure, velocity: float, semichord: float, order: int,

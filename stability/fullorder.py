@@ -39,7 +39,7 @@ from .flutter import select_structural_modes
 from .linear import newmark_discrete
 
 __all__ = ["RomError", "FullOrderModes", "estimate_rom_error", "full_order_eigenvalues", "solve_full_order",
-           "gust_response_error", "response_errors"]
+           "gust_response_error", "response_errors", "ResponseCheck"]
 
 #: Modes damped more than this (damping ratio), or to less than half in one step, are left out
 #: of the error estimate and control.
@@ -217,9 +217,108 @@ def estimate_rom_error(full, structure, system, tol: float | None = None, enrich
     return (error, (z, states)) if keep_states else error
 
 
+class ResponseCheck:
+    """The full-order responses of a system to some inputs at check points, kept to judge
+    successive reduced models against: each point's full-order solve is done once (with the
+    other inputs' at the same point, in one batched solve), however many models are checked
+    there.
+
+    Parameters
+    ----------
+    full : the full-order aerodynamic system (``B``, ``C``, ``D``, ``dt``, ``solve_shifted``).
+    inputs : sequence of (column, rate column or None)
+        Each input: a column of ``B``; with a rate column, a deflection whose rate is that
+        column, formed as the linear models do, ``(1 - z^-1) / dt`` times it (a control
+        surface).
+    rows : slice or index array
+        The outputs held.
+    """
+
+    def __init__(self, full, inputs, rows=slice(None)):
+        self.full = full
+        self.inputs = [(int(c), None if r is None else int(r)) for c, r in inputs]
+        self.rows = rows
+        self._index: dict = {}          # point -> position in the stored responses
+        self._h: list = []              # per point: (q, p) full-order outputs
+        self._x: list = []              # per point: (n_full, p) full-order states
+
+    def directions(self, points) -> np.ndarray:
+        """(n_inputs, p, m) the input vectors at ``points`` (one column per input and point)."""
+        points = np.asarray(points, dtype=complex)
+        U = np.zeros((np.asarray(self.full.B).shape[1], len(self.inputs), points.size), dtype=complex)
+        for i, (column, rate) in enumerate(self.inputs):
+            U[column, i] = 1.0
+            if rate is not None:
+                U[rate, i] = (1.0 - 1.0 / points) / self.full.dt
+        return U
+
+    def full_order(self, points):
+        """The full-order outputs (q, p, m) and states (n_full, p, m) at ``points``, solved for
+        the points not seen before (all inputs of all new points in one batched solve)."""
+        points = np.asarray(points, dtype=complex)
+        new = [z for z in dict.fromkeys(points.tolist()) if z not in self._index]
+        if new:
+            z_new = np.array(new, dtype=complex)
+            p, m = len(self.inputs), z_new.size
+            U = self.directions(z_new).transpose(0, 2, 1).reshape(-1, m * p)   # point major
+            x = self.full.solve_shifted(np.repeat(z_new, p), np.asarray(self.full.B) @ U)
+            h = np.asarray(self.full.C)[self.rows] @ x + np.asarray(self.full.D)[self.rows] @ U
+            for k, z in enumerate(new):
+                self._index[z] = len(self._h)
+                self._h.append(h[:, k * p:(k + 1) * p])
+                self._x.append(x[:, k * p:(k + 1) * p])
+        at = [self._index[z] for z in points.tolist()]
+        return np.stack([self._h[k] for k in at], axis=-1), np.stack([self._x[k] for k in at], axis=-1)
+
+    def reduced(self, rom, points) -> np.ndarray:
+        """The reduced model's outputs (q, p, m) at ``points``: one Schur form of its A, then a
+        triangular solve a point."""
+        points = np.asarray(points, dtype=complex)
+        U = self.directions(points)
+        A_r = np.asarray(rom.A, dtype=float)
+        r = A_r.shape[0]
+        T, Z = scipy.linalg.rsf2csf(*scipy.linalg.schur(A_r, output="real"))
+        CZ = np.asarray(rom.C)[self.rows] @ Z
+        BZ = Z.conj().T @ np.asarray(rom.B)
+        D = np.asarray(rom.D)[self.rows]
+        out = np.empty((CZ.shape[0], len(self.inputs), points.size), dtype=complex)
+        diagonal = np.arange(r)
+        for k, z in enumerate(points):
+            shifted = -T
+            shifted[diagonal, diagonal] += z
+            y = scipy.linalg.solve_triangular(shifted, BZ @ U[:, :, k], check_finite=False)
+            out[:, :, k] = CZ @ y + D @ U[:, :, k]
+        return out
+
+    def errors(self, rom, points) -> list:
+        """Per input: the relative error of ``rom``'s response at each of ``points`` (per output,
+        the largest error over the points over the largest full-order response there; each
+        point's share of it), its largest, and the full-order states at the points.
+
+        Parameters
+        ----------
+        rom : the reduced system (``A``, ``B``, ``C``, ``D``).
+        points : (m,) complex z.
+
+        Returns
+        -------
+        list of (error per point (m,), the largest over the points, full-order states
+        (n_full, m)), one per input.
+        """
+        h_full, x = self.full_order(points)
+        h_rom = self.reduced(rom, points)
+        out = []
+        for i in range(len(self.inputs)):
+            scale = np.maximum(np.abs(h_full[:, i]).max(axis=1, keepdims=True), 1e-300)
+            per_point = (np.abs(h_rom[:, i] - h_full[:, i]) / scale).max(axis=0)
+            out.append((per_point, float(per_point.max(initial=0.0)), x[:, i]))
+        return out
+
+
 def response_errors(full, rom, points, inputs, rows=slice(None)) -> list:
     """:func:`gust_response_error` of several inputs at once: one batched full-order solve (its
-    factors shared by the inputs at each point) and one LU of the reduced model per point.
+    factors shared by the inputs at each point) and one Schur form of the reduced model
+    (:class:`ResponseCheck`, which keeps the full-order responses for more models).
 
     Parameters
     ----------
@@ -233,29 +332,7 @@ def response_errors(full, rom, points, inputs, rows=slice(None)) -> list:
     list of (error per point (m,), the largest over the points, full-order states (n_full, m)),
     one per input.
     """
-    points = np.asarray(points, dtype=complex)
-    m, p = points.size, len(inputs)
-    B_full = np.asarray(full.B)
-    U = np.zeros((B_full.shape[1], p * m), dtype=complex)
-    for i, (column, rate) in enumerate(inputs):
-        U[column, i * m:(i + 1) * m] = 1.0
-        if rate is not None:
-            U[rate, i * m:(i + 1) * m] = (1.0 - 1.0 / points) / full.dt
-    x = full.solve_shifted(np.tile(points, p), B_full @ U)
-    h_full = np.asarray(full.C)[rows] @ x + np.asarray(full.D)[rows] @ U
-    A_r, B_r, C_r = np.asarray(rom.A), np.asarray(rom.B) @ U, np.asarray(rom.C)[rows]
-    h_rom = np.asarray(rom.D)[rows] @ U
-    eye = np.eye(A_r.shape[0])
-    for k, z in enumerate(points):
-        cols = np.arange(k, p * m, m)
-        h_rom[:, cols] += C_r @ scipy.linalg.lu_solve(scipy.linalg.lu_factor(z * eye - A_r), B_r[:, cols])
-    out = []
-    for i in range(p):
-        block = slice(i * m, (i + 1) * m)
-        scale = np.maximum(np.abs(h_full[:, block]).max(axis=1, keepdims=True), 1e-300)
-        per_point = (np.abs(h_rom[:, block] - h_full[:, block]) / scale).max(axis=0)
-        out.append((per_point, float(per_point.max(initial=0.0)), x[:, block]))
-    return out
+    return ResponseCheck(full, inputs, rows).errors(rom, points)
 
 
 def gust_response_error(full, rom, points, column: int, rows=slice(None), rate_column: int | None = None):
