@@ -33,7 +33,7 @@ from .reduction import (ConvectedGustSystem, KrylovBasis, WakeProfiles, balanced
                         convected_gust_maps, uniform_gust_map)
 from .settings import LinearSettings, StaticSettings, resolve
 from .static import StaticEquilibrium, solve_equilibrium
-from .statespace import AeroelasticSystem, couple, select_signals, sensor_label
+from .statespace import AeroelasticSystem, couple, select_signals, sensor_label, with_upstream_aero
 
 __all__ = ["LinearModel", "linear_model", "linear_system", "linearise", "reduce", "rescaled", "rescaled_aero"]
 
@@ -305,6 +305,14 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
     tangential directions at the coupled eigenvalues of the modes whose error estimate
     (:func:`~stability.fullorder.estimate_rom_error`) exceeds it.
 
+    With control surfaces, that basis holds the structure's and the gust's inputs only, and
+    each surface's deflection with its rate gets a reduced model of its own
+    (:func:`_surface_rom`, held to ``gust_tol`` by the same response check); the aerodynamic
+    model is the block-diagonal union. The structural eigenvalues do not depend on the
+    surfaces' inputs (they only drive the system), so the eigenvalue error control and the
+    balanced truncation run as without them, and the coupled system's decomposition comes from
+    the blocks' (:func:`~stability.statespace.with_upstream_aero`).
+
     Parameters
     ----------
     stage : Linearised
@@ -322,16 +330,26 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
     semichord = 0.5 * float(np.mean(stage.model.wing.chord))
     delayed = isinstance(projected, ConvectedGustSystem)
     operator = projected.A.inner if delayed else projected.A
+    # the surfaces' inputs (each deflection with its rate) have reduced models of their own
+    # (:func:`_surface_rom`): the structural eigenvalues do not depend on them, so the error
+    # control of the modes runs on the structure's and the gust's inputs alone
+    first = 2 * n_modes
+    surface_columns = [np.array([first + j, first + n_controls + j]) for j in range(n_controls)]
+    main_columns = np.r_[0:first, first + 2 * n_controls:projected.B.shape[1]]
     if settings.krylov_frequencies is None:
         order = settings.krylov_order or 2
-        basis = _automatic_basis(projected, operator, structure, velocity, semichord, order,
-                                 settings.speed_range)
+        basis, _ = _automatic_basis(projected, operator, structure, velocity, semichord, order,
+                                    settings.speed_range, main_columns)
+        # a deflection moves the lattice's vertices as the modal inputs do: its steady moments,
+        # then the check's full-order responses where the model is off (the gust's points add
+        # states that the check does not ask for)
+        surface_points = [1.0]
     else:
         order = settings.krylov_order or 4
-        points = tuple(np.exp(1j * k * velocity * projected.dt / semichord) for k in settings.krylov_frequencies)
-        basis = KrylovBasis(projected, WakeProfiles(operator, points, order, projected.A.n_states))
-        for z in points:
-            basis.add_moments(z, order)
+        surface_points = [np.exp(1j * k * velocity * projected.dt / semichord) for k in settings.krylov_frequencies]
+        basis = KrylovBasis(projected, WakeProfiles(operator, surface_points, order, projected.A.n_states))
+        for z in surface_points:
+            basis.add_moments(z, order, columns=main_columns)
 
     spent = dict(error_estimate=0.0, eigenvalues=0.0, coupling=0.0)     # seconds
 
@@ -354,21 +372,18 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
         return out
 
     def gust_check(r):
-        """The reduced model's response error to each exogenous input (the gust, each control
-        surface's deflection with its rate) at the check points: per point the largest over the inputs, the
-        largest overall, and the full-order states of the inputs at every point (inputs major)."""
+        """The reduced model's response error to the gust input(s) at the check points (the
+        control surfaces' models are checked apart, :func:`_surface_rom`): per point the
+        largest over the inputs, and the largest overall."""
         start = time.perf_counter()
-        results = responses.errors(r, checks)
+        results = responses.errors(r, checks, states=False)
         spent["error_estimate"] += time.perf_counter() - start
         per_point = np.max([p for p, _, _ in results], axis=0)
-        return per_point, float(per_point.max(initial=0.0)), [x for _, _, x in results]
+        return per_point, float(per_point.max(initial=0.0))
 
     tol, rounds, error, gust_error = settings.rom_tol, 0, None, None
     gust_tol = settings.gust_tol if tol is not None else None
-    # each control surface's deflection with its rate (as a controller drives it), then the gust
-    first = 2 * n_modes
-    exogenous = ([(first + j, first + n_controls + j) for j in range(n_controls)]
-                 + [(c, None) for c in range(first + 2 * n_controls, projected.B.shape[1])])
+    exogenous = [(c, None) for c in range(first + 2 * n_controls, projected.B.shape[1])]
     # the response check holds the outputs that drive the structure and the root loads; the
     # hinge moments, local to the surfaces' panels, are reported with their own error
     checked_rows = slice(0, projected.C.shape[0] - n_controls)
@@ -382,7 +397,7 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
         grid = np.geomspace(lo, hi, RANGE_CHECKS) if hi > lo else np.array([lo])
         others = [float(v) / velocity for v in grid if not np.isclose(v, velocity, rtol=1e-9)]
     while True:
-        rom = basis.project(order)
+        rom = _driven_by(basis.project(order), main_columns)
         unstable = np.empty(0) if rom.stable else _unstable_poles(rom)
         system = coupled(rom)
         converged = gust_ok = True
@@ -399,7 +414,7 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
                 new_points.append(p_o[~other.within_tolerance])
                 new_states.append(x_o[:, ~other.within_tolerance])
             if checks is not None:
-                per_point, gust_error, gust_states = gust_check(rom)
+                per_point, gust_error = gust_check(rom)
                 gust_ok = gust_error <= gust_tol
         if (converged and gust_ok and unstable.size == 0) or rounds == settings.max_enrichments:
             break
@@ -409,15 +424,16 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
         # response of the modes whose estimate is above the tolerance, and the gust's at the
         # check frequencies where its response is off
         for z in unstable:
-            basis.add_moments(z, 1)
+            basis.add_moments(z, 1, columns=main_columns)
         if not converged:
             # the states of a rescaled speed are directions of the same space: A does not change
             # with the speed, B only by column scaling
             basis.add_directions(np.concatenate(new_points), np.hstack(new_states))
         if not gust_ok:
             bad = per_point > gust_tol
-            for states_ in gust_states:
-                basis.add_directions(checks[bad], states_[:, bad])
+            states_ = responses.full_order(checks[bad])[1]
+            for i in range(states_.shape[1]):
+                basis.add_directions(checks[bad], states_[:, i])
             checks = _refined_checks(checks, bad)
     if error is not None and gust_error is not None:
         error = dataclasses.replace(error, gust_error=gust_error)
@@ -425,7 +441,7 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
         warnings.warn(f"linear_model at {velocity:g} m/s: {unstable.size} spurious pole(s) of the "
                       f"reduced aerodynamics stayed outside the unit circle after {rounds} rounds; "
                       f"they are removed (rom.removed_unstable)", stacklevel=3)
-        rom = basis.project(order, stabilise=True)
+        rom = _driven_by(basis.project(order, stabilise=True), main_columns)
         system = coupled(rom)
         if tol is not None:
             error = estimate(projected, system, gust_error=gust_error)
@@ -441,8 +457,8 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
         weights[:n_modes] = 1.0
         weights[2 * n_modes:2 * n_modes + n_controls] = 1.0      # deflections, as displacements
         # outputs: the root forces and moments (and hinge moments) brought to the modal forces'
-        # level of steady gain
-        gain = np.abs(rom.frequency_response(1.0) * weights).max(axis=1)
+        # level of steady gain (of the inputs that drive this model)
+        gain = np.abs((rom.frequency_response(1.0) * weights)[:, main_columns]).max(axis=1)
         out_weights = np.ones(rom.C.shape[0])
         hinges = [slice(n_modes + 6 + j, n_modes + 7 + j) for j in range(n_controls)]
         for rows in (slice(n_modes, n_modes + 3), slice(n_modes + 3, n_modes + 6), *hinges):
@@ -469,8 +485,24 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
         warnings.warn(f"linear_model at {velocity:g} m/s: the reduced aerodynamics is not stable; "
                       f"the balanced truncation is skipped", stacklevel=3)
     t5 = time.perf_counter()
-    timings = dict(stage.timings, reduction=t4 - t3 - spent_control,
-                   balancing=t5 - t4 - (sum(spent.values()) - spent_control), **spent)
+    balancing = t5 - t4 - (sum(spent.values()) - spent_control)
+    if n_controls:
+        # each surface's own reduced model, then all of them beside the structure's and the
+        # gust's; the coupled system is block triangular (the surfaces' models are driven by
+        # their inputs alone), so its eigenvalues are the main system's and the surfaces' models'
+        initial = _gust_check_points(structure, projected.dt) if gust_tol is not None else None
+        blocks = [_surface_rom(projected, operator, surface_points, order, columns, initial, checked_rows,
+                               gust_tol, settings, spent) for columns in surface_columns]
+        main_system = system
+        rom = _assembled([rom, *[b[0] for b in blocks]], [main_columns, *surface_columns])
+        system = with_upstream_aero(coupled(rom), main_system)
+        rounds = max([rounds, *[b[2] for b in blocks]])
+        if tol is not None:
+            worst = max(b[1] for b in blocks)
+            error = estimate(projected, system, balance_bound=error.balance_bound,
+                             gust_error=worst if error.gust_error is None else max(error.gust_error, worst))
+    timings = dict(stage.timings, reduction=time.perf_counter() - t3 - balancing - sum(spent.values()),
+                   balancing=balancing, **spent)
     return LinearModel(system, structure, rom, stage.equilibrium, velocity, stage.tip, timings,
                        stage.reference, stage.model, stage.condition, settings, error, projected,
                        stage.controls)
@@ -521,39 +553,112 @@ def _refined_checks(points: np.ndarray, bad: np.ndarray) -> np.ndarray:
 
 
 def _automatic_basis(projected, operator, structure, velocity: float, semichord: float, order: int,
-                     speed_range) -> KrylovBasis:
+                     speed_range, columns=None):
     """The reduced basis chosen from the wing: ``order`` block moments at zero frequency; at each
     structural frequency of the basis (at the model's speed and at the ends of ``speed_range``)
     the full-order response to the mode's harmonic motion; the gust input's ``order`` moments
     at reduced frequencies spaced by at most a factor 4 from half the lowest mode's (at the
     highest speed) to the highest mode's (at the lowest speed), below the time step's
-    Nyquist limit."""
+    Nyquist limit. ``columns``: the inputs held (default all: the modal ones, then the gust's).
+    Returns the basis and its block points (zero frequency, then the gust's)."""
     n = structure.n_modes
     dt = projected.dt
+    columns = np.arange(projected.B.shape[1]) if columns is None else np.asarray(columns)
     omega = 2 * np.pi * np.asarray(structure.frequencies_hz, dtype=float)
     lo, hi = speed_range if speed_range is not None else (velocity, velocity)
     speeds = sorted({float(velocity), float(lo), float(hi)})
     # the same reduced frequency is the same z at every speed (one panel a step): dt scales as 1/V
     k_lo = 0.5 * omega.min() * semichord / hi
     k_hi = min(omega.max() * semichord / lo, 0.9 * np.pi * semichord / (velocity * dt))
-    n_gust = projected.B.shape[1] - 2 * n
+    gust_columns = columns[columns >= 2 * n]
     gust_points = []
-    if n_gust and k_hi > 0:
+    if gust_columns.size and k_hi > 0:
         count = max(1, int(np.ceil(np.log(max(k_hi / k_lo, 1.0)) / np.log(4.0)))) + 1
         gust_points = [np.exp(1j * k * velocity * dt / semichord) for k in np.geomspace(k_lo, k_hi, count)]
     modal = [(np.exp(1j * w * dt * velocity / v), j, w) for v in speeds for j, w in enumerate(omega)
              if w * dt * velocity / v < 0.95 * np.pi]
     basis = KrylovBasis(projected, WakeProfiles(operator, [1.0, *gust_points], order, projected.A.n_states))
-    basis.add_moments(1.0, order)
+    basis.add_moments(1.0, order, columns=columns)
     if modal:
         u = np.zeros((projected.B.shape[1], len(modal)), dtype=complex)
         for i, (_, j, w) in enumerate(modal):
             u[j, i], u[n + j, i] = 1.0, 1j * w
         points = np.array([z for z, _, _ in modal])
         basis.add_directions(points, projected.solve_shifted(points, projected.B @ u))
-    for z in gust_points:
-        basis.add_moments(z, order, columns=slice(2 * n, None))
-    return basis
+    basis.add_moments_at(gust_points, order, columns=gust_columns)
+    return basis, [1.0, *gust_points]
+
+
+def _driven_by(rom, columns):
+    """``rom`` with the inputs other than ``columns`` cut from its states (their B columns
+    zero; the feedthrough kept): the part of a block model that these inputs drive."""
+    B = np.zeros_like(rom.B)
+    B[:, columns] = rom.B[:, columns]
+    return dataclasses.replace(rom, B=B)
+
+
+def _assembled(roms, columns):
+    """The reduced models of groups of inputs (each driven by its ``columns`` alone, the first
+    one's feedthrough for all) side by side: one block-diagonal model."""
+    r = [m.n_states for m in roms]
+    A = np.zeros((sum(r), sum(r)))
+    B = np.zeros((sum(r), roms[0].B.shape[1]))
+    at = 0
+    for m, cols in zip(roms, columns):
+        A[at:at + m.n_states, at:at + m.n_states] = m.A
+        B[at:at + m.n_states, cols] = m.B[:, cols]
+        at += m.n_states
+    first = roms[0]
+    hsv = [m.krylov_states for m in roms if m.krylov_states is not None]
+    return dataclasses.replace(
+        first, A=A, B=B, C=np.hstack([m.C for m in roms]), basis=np.hstack([m.basis for m in roms]),
+        points=tuple(z for m in roms for z in m.points), stable=all(m.stable for m in roms),
+        removed_unstable=sum(m.removed_unstable for m in roms),
+        krylov_states=(sum(m.krylov_states or m.n_states for m in roms) if hsv else None))
+
+
+def _surface_rom(projected, operator, points, order: int, columns, checks, rows, gust_tol,
+                 settings: LinearSettings, spent: dict):
+    """The reduced model of one control surface's inputs (``columns``: its deflection and rate):
+    ``order`` block moments at ``points``, then rounds of the full-order response to the
+    deflection with its backward-difference rate at the check points where the model's is off
+    by more than ``gust_tol`` (on the outputs ``rows``), the check refined around them, as the
+    gust's; block moments at spurious poles outside the unit circle. Returns the model, its
+    response error (None without a check) and the rounds; the check's seconds go to
+    ``spent["error_estimate"]``."""
+    columns = np.asarray(columns)
+    basis = KrylovBasis(projected, WakeProfiles(operator, points, order, projected.A.n_states))
+    real = [z for z in points if abs(complex(z).imag) < 1e-14]
+    for z in real:
+        basis.add_moments(z, order, columns=columns)
+    basis.add_moments_at([z for z in points if abs(complex(z).imag) >= 1e-14], order, columns=columns)
+    responses = ResponseCheck(projected, [(int(columns[0]), int(columns[1]))], rows) if checks is not None else None
+    rounds, error = 0, None
+    while True:
+        rom = _driven_by(basis.project(order), columns)
+        unstable = np.empty(0) if rom.stable else _unstable_poles(rom)
+        ok = True
+        if responses is not None:
+            start = time.perf_counter()
+            per_point, error, _ = responses.errors(rom, checks, states=False)[0]
+            spent["error_estimate"] += time.perf_counter() - start
+            ok = error <= gust_tol
+        if (ok and unstable.size == 0) or rounds == settings.max_enrichments:
+            break
+        rounds += 1
+        for z in unstable:
+            basis.add_moments(z, 1, columns=columns)
+        if not ok:
+            bad = per_point > gust_tol
+            basis.add_directions(checks[bad], responses.full_order(checks[bad])[1][:, 0])
+            checks = _refined_checks(checks, bad)
+    if unstable.size and settings.stabilise:
+        rom = _driven_by(basis.project(order, stabilise=True), columns)
+        if responses is not None:
+            start = time.perf_counter()
+            error = responses.errors(rom, checks, states=False)[0][1]
+            spent["error_estimate"] += time.perf_counter() - start
+    return rom, error, rounds
 
 
 def rescaled(model: LinearModel, velocity: float) -> AeroelasticSystem:

@@ -252,9 +252,10 @@ class ResponseCheck:
                 U[rate, i] = (1.0 - 1.0 / points) / self.full.dt
         return U
 
-    def full_order(self, points):
-        """The full-order outputs (q, p, m) and states (n_full, p, m) at ``points``, solved for
-        the points not seen before (all inputs of all new points in one batched solve)."""
+    def full_order(self, points, states: bool = True):
+        """The full-order outputs (q, p, m) and states (n_full, p, m; None without ``states``)
+        at ``points``, solved for the points not seen before (all inputs of all new points in
+        one batched solve)."""
         points = np.asarray(points, dtype=complex)
         new = [z for z in dict.fromkeys(points.tolist()) if z not in self._index]
         if new:
@@ -268,7 +269,8 @@ class ResponseCheck:
                 self._h.append(h[:, k * p:(k + 1) * p])
                 self._x.append(x[:, k * p:(k + 1) * p])
         at = [self._index[z] for z in points.tolist()]
-        return np.stack([self._h[k] for k in at], axis=-1), np.stack([self._x[k] for k in at], axis=-1)
+        return (np.stack([self._h[k] for k in at], axis=-1),
+                np.stack([self._x[k] for k in at], axis=-1) if states else None)
 
     def reduced(self, rom, points) -> np.ndarray:
         """The reduced model's outputs (q, p, m) at ``points``: one Schur form of its A, then a
@@ -290,7 +292,7 @@ class ResponseCheck:
             out[:, :, k] = CZ @ y + D @ U[:, :, k]
         return out
 
-    def errors(self, rom, points) -> list:
+    def errors(self, rom, points, states: bool = True) -> list:
         """Per input: the relative error of ``rom``'s response at each of ``points`` (per output,
         the largest error over the points over the largest full-order response there; each
         point's share of it), its largest, and the full-order states at the points.
@@ -299,19 +301,22 @@ class ResponseCheck:
         ----------
         rom : the reduced system (``A``, ``B``, ``C``, ``D``).
         points : (m,) complex z.
+        states : bool
+            Return the states (else None in their place; :meth:`full_order` gives those of
+            chosen points).
 
         Returns
         -------
         list of (error per point (m,), the largest over the points, full-order states
-        (n_full, m)), one per input.
+        (n_full, m) or None), one per input.
         """
-        h_full, x = self.full_order(points)
+        h_full, x = self.full_order(points, states)
         h_rom = self.reduced(rom, points)
         out = []
         for i in range(len(self.inputs)):
             scale = np.maximum(np.abs(h_full[:, i]).max(axis=1, keepdims=True), 1e-300)
             per_point = (np.abs(h_rom[:, i] - h_full[:, i]) / scale).max(axis=0)
-            out.append((per_point, float(per_point.max(initial=0.0)), x[:, i]))
+            out.append((per_point, float(per_point.max(initial=0.0)), None if x is None else x[:, i]))
         return out
 
 

@@ -142,6 +142,7 @@ class KrylovBasis:
         n_c = self.iso.compress(self.B[:, :1]).shape[0]
         self._V = np.empty((n_c, 0), order="F")
         self._AV = np.empty((self.B.shape[0], 0))
+        self._done = 0          # columns of V whose products with A are in _AV
         self.r = 0
         self.points: list = []
 
@@ -173,13 +174,21 @@ class KrylovBasis:
             self._V = grown
         self._V[:, self.r:self.r + k] = new
         self.r += k
-        expanded = np.ascontiguousarray(self.iso.expand(new))
-        if self.r > self._AV.shape[1]:
-            grown = np.empty((self._AV.shape[0], self._V.shape[1]))
-            grown[:, :self.r - k] = self._AV[:, :self.r - k]
-            self._AV = grown
-        self._AV[:, self.r - k:self.r] = np.asarray(self.system.A @ expanded)
         return new
+
+    def _products(self) -> np.ndarray:
+        """``A V`` (n, r): the columns added since the last call multiplied together (one pass
+        of the operator for all of them)."""
+        done = min(self._done, self.r)
+        if done < self.r:
+            if self.r > self._AV.shape[1]:
+                grown = np.empty((self._AV.shape[0], self._V.shape[1]))
+                grown[:, :done] = self._AV[:, :done]
+                self._AV = grown
+            expanded = np.ascontiguousarray(self.iso.expand(self._V[:, done:self.r]))
+            self._AV[:, done:self.r] = np.asarray(self.system.A @ expanded)
+            self._done = self.r
+        return self._AV[:, :self.r]
 
     def _extend_compression(self, points, order: int) -> None:
         """Grow a compression that can (:meth:`WakeProfiles.extend`) to hold the Krylov vectors of
@@ -212,6 +221,22 @@ class KrylovBasis:
                 w = self.system.solve_shifted(z.real if real else z, w)
         self.points.append(z.real if real else z)
 
+    def add_moments_at(self, points, order: int, columns=None) -> None:
+        """:meth:`add_moments` at each of the complex ``points`` in turn, the full-order solves
+        of all the points done together (one batched solve a moment)."""
+        points = [complex(z) for z in points]
+        if not points:
+            return
+        if any(abs(z.imag) < 1e-14 for z in points):
+            raise ValueError("add_moments_at: complex points only (add_moments takes a real one)")
+        moments = moment_vectors(self.system, points, order, self.B if columns is None else self.B[:, columns])
+        for i, z in enumerate(points):
+            self._extend_compression([z], order)
+            for w in moments:
+                if self.add(np.hstack([np.real(w[i]), np.imag(w[i])])).shape[1] == 0:
+                    break
+            self.points.append(z)
+
     def add_directions(self, points, vectors: np.ndarray, moment: int = 1) -> int:
         """Tangential directions: the real and imaginary parts of full-order states ``vectors``
         (n, m), column i computed at ``points[i]`` (``(z I - A)^{-moment} B u``); the
@@ -231,7 +256,7 @@ class KrylovBasis:
         system, iso, V_c = self.system, self.iso, np.asfortranarray(self.V)
         V = np.ascontiguousarray(iso.expand(V_c))
         # V^T X = V_c^T compress(X) for any X: compress is the adjoint of expand
-        A_r = V_c.T @ iso.compress(self._AV[:, :self.r])
+        A_r = V_c.T @ iso.compress(self._products())
         B_r = V_c.T @ iso.compress(self.B)
         C_r = np.asarray(system.C) @ V
         D_r = np.asarray(system.D, dtype=float)
@@ -248,6 +273,21 @@ class KrylovBasis:
                 A_r, B_r, C_r, V = T[:n_in, :n_in], Zs.T @ B_r, C_r @ Zs, V @ Zs
         return ReducedSystem(A_r, B_r, C_r, D_r, float(system.dt), V, tuple(self.points), int(order),
                              stable, removed)
+
+
+def moment_vectors(system, points, order: int, B: np.ndarray) -> list:
+    """The raw Krylov sequences ``(z I - A)^{-k} B``, k = 1 .. ``order``, at each of the complex
+    ``points``: one batched solve a moment (``system.solve_shifted`` with a shift per column).
+    Returns ``order`` lists, one (n, p) array a point."""
+    points = np.asarray(points, dtype=complex)
+    m, p = points.size, B.shape[1]
+    shifts = np.repeat(points, p)
+    w = np.tile(np.asarray(B, dtype=complex), m)
+    out = []
+    for _ in range(int(order)):
+        w = system.solve_shifted(shifts, w)
+        out.append([w[:, i * p:(i + 1) * p] for i in range(m)])
+    return out
 
 
 def krylov_reduce(system, order: int, points=(1.0,), stabilise: bool = False, tol: float = 1e-10,

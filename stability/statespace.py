@@ -26,7 +26,7 @@ import scipy.linalg as sla
 
 from .linear import ModalStructure, newmark_discrete
 
-__all__ = ["AeroelasticSystem", "couple", "select_signals", "sensor_label", "sensor_fraction"]
+__all__ = ["AeroelasticSystem", "couple", "select_signals", "sensor_label", "sensor_fraction", "with_upstream_aero"]
 
 
 def sensor_label(span_fraction: float) -> str:
@@ -206,6 +206,58 @@ def couple(structure: ModalStructure, aero_A: np.ndarray, aero_B: np.ndarray, ae
     states = ([f"aero{i}" for i in range(na)] + [f"eta{i}" for i in range(n)]
               + [f"eta_dot{i}" for i in range(n)])
     return AeroelasticSystem(A, B, C, D, float(dt), inputs, outputs, states, na, structure, Ca_all, Da_all)
+
+
+def with_upstream_aero(system: AeroelasticSystem, main: AeroelasticSystem) -> AeroelasticSystem:
+    """``system`` with its eigen-decomposition built from ``main``'s, where ``system`` couples
+    the structure with ``main``'s aerodynamic states followed by more of them that only the
+    exogenous inputs drive (the block-diagonal model of :func:`~stability.aeroelastic.reduce`
+    with control surfaces). Its state matrix is then block triangular,
+    ``[[M_pp, M_pq], [0, M_qq]]`` with ``p`` main's states and ``q`` the others: the eigenvalues
+    are main's (right vectors ``[v_p, 0]``, left ``[w_p, w_q]`` with
+    ``w_q^H = w_p^H M_pq (z - M_qq)^-1``) and those of ``M_qq`` (right ``[(z - M_pp)^-1 M_pq v_q,
+    v_q]``, left ``[0, w_q]``), in that order, each vector of unit norm: the cost of the
+    small blocks' decompositions instead of the whole system's. Returns ``system``, its
+    decomposition cached (as :meth:`AeroelasticSystem.eigen_left` keeps it).
+
+    Parameters
+    ----------
+    system : AeroelasticSystem
+        The whole coupled system.
+    main : AeroelasticSystem
+        The coupled system of its first ``main.n_aero`` aerodynamic states alone.
+    """
+    n1, na, n_all = main.n_aero, system.n_aero, system.A.shape[0]
+    p = np.r_[0:n1, na:n_all]
+    q = np.arange(n1, na)
+    M = np.asarray(system.A)
+    if q.size == 0:
+        return system
+    if np.any(M[np.ix_(q, p)]) or main.A.shape[0] != p.size:
+        raise ValueError("with_upstream_aero: the added aerodynamic states are not upstream of the others")
+    lam, w_p, v_p = main.eigen_left()
+    M_pq, M_qq = M[np.ix_(p, q)], M[np.ix_(q, q)]
+    mu, w_q, v_q = sla.eig(M_qq, left=True, right=True)
+    # (z - M)^-1 from the eigenvectors: of M_qq for main's eigenvalues, of M_pp for M_qq's
+    lu_q = sla.lu_factor(v_q)
+    lu_p = sla.lu_factor(v_p)
+    gap = lam[:, None] - mu[None, :]
+    if not np.all(np.abs(gap) > 0):
+        return system               # a shared eigenvalue: the whole system's decomposition, when asked
+    left_q = sla.lu_solve(lu_q, ((w_p.conj().T @ M_pq @ v_q) / gap).T, trans=1).conj()   # (r_q, n_p)
+    right_p = v_p @ (sla.lu_solve(lu_p, M_pq @ v_q) / -gap)
+    n = n_all
+    vl = np.zeros((n, n), dtype=complex)
+    vr = np.zeros((n, n), dtype=complex)
+    k = p.size
+    vl[p, :k], vl[q, :k] = w_p, left_q
+    vr[p, :k] = v_p
+    vl[q, k:] = w_q
+    vr[p, k:], vr[q, k:] = right_p, v_q
+    vl /= np.linalg.norm(vl, axis=0)
+    vr /= np.linalg.norm(vr, axis=0)
+    system.__dict__.setdefault("_eig_cache", {})["left"] = (np.concatenate([lam, mu]).astype(complex), vl, vr)
+    return system
 
 
 def select_signals(system, inputs=None, outputs=None):
