@@ -30,10 +30,11 @@ from .linear import ControlGains, ModalStructure
 from .model import AeroelasticModel, FlightCondition, as_model
 from .fullorder import ResponseCheck, RomError, estimate_rom_error
 from .reduction import (ConvectedGustSystem, KrylovBasis, WakeProfiles, balanced_truncation,
-                        convected_gust_maps, uniform_gust_map)
+                        convected_gust_maps, moment_vectors, uniform_gust_map)
 from .settings import LinearSettings, StaticSettings, resolve
 from .static import StaticEquilibrium, solve_equilibrium
-from .statespace import AeroelasticSystem, couple, select_signals, sensor_label, with_upstream_aero
+from .statespace import (AeroelasticSystem, couple, has_decomposition, select_signals, sensor_label,
+                         with_upstream_aero)
 
 __all__ = ["LinearModel", "linear_model", "linear_system", "linearise", "reduce", "rescaled", "rescaled_aero"]
 
@@ -307,7 +308,7 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
 
     With control surfaces, that basis holds the structure's and the gust's inputs only, and
     each surface's deflection with its rate gets a reduced model of its own
-    (:func:`_surface_rom`, held to ``gust_tol`` by the same response check); the aerodynamic
+    (:func:`_surface_roms`, held to ``gust_tol`` by the same response check); the aerodynamic
     model is the block-diagonal union. The structural eigenvalues do not depend on the
     surfaces' inputs (they only drive the system), so the eigenvalue error control and the
     balanced truncation run as without them, and the coupled system's decomposition comes from
@@ -331,7 +332,7 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
     delayed = isinstance(projected, ConvectedGustSystem)
     operator = projected.A.inner if delayed else projected.A
     # the surfaces' inputs (each deflection with its rate) have reduced models of their own
-    # (:func:`_surface_rom`): the structural eigenvalues do not depend on them, so the error
+    # (:func:`_surface_roms`): the structural eigenvalues do not depend on them, so the error
     # control of the modes runs on the structure's and the gust's inputs alone
     first = 2 * n_modes
     surface_columns = [np.array([first + j, first + n_controls + j]) for j in range(n_controls)]
@@ -373,7 +374,7 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
 
     def gust_check(r):
         """The reduced model's response error to the gust input(s) at the check points (the
-        control surfaces' models are checked apart, :func:`_surface_rom`): per point the
+        control surfaces' models are checked apart, :func:`_surface_roms`): per point the
         largest over the inputs, and the largest overall."""
         start = time.perf_counter()
         results = responses.errors(r, checks, states=False)
@@ -491,16 +492,22 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
         # gust's; the coupled system is block triangular (the surfaces' models are driven by
         # their inputs alone), so its eigenvalues are the main system's and the surfaces' models'
         initial = _gust_check_points(structure, projected.dt) if gust_tol is not None else None
-        blocks = [_surface_rom(projected, operator, surface_points, order, columns, initial, checked_rows,
-                               gust_tol, settings, spent) for columns in surface_columns]
+        blocks = _surface_roms(projected, operator, surface_points, order, surface_columns, initial,
+                               checked_rows, gust_tol, settings, spent)
         main_system = system
         rom = _assembled([rom, *[b[0] for b in blocks]], [main_columns, *surface_columns])
         system = with_upstream_aero(coupled(rom), main_system)
         rounds = max([rounds, *[b[2] for b in blocks]])
         if tol is not None:
             worst = max(b[1] for b in blocks)
-            error = estimate(projected, system, balance_bound=error.balance_bound,
-                             gust_error=worst if error.gust_error is None else max(error.gust_error, worst))
+            worst = worst if error.gust_error is None else max(error.gust_error, worst)
+            if has_decomposition(system):
+                # main's eigenvalues come first, in main's order, with the same structural parts
+                # and the same participation: its estimate is this system's
+                error = dataclasses.replace(error, enrichments=rounds, n_states=system.n_aero,
+                                            gust_error=worst)
+            else:
+                error = estimate(projected, system, balance_bound=error.balance_bound, gust_error=worst)
     timings = dict(stage.timings, reduction=time.perf_counter() - t3 - balancing - sum(spent.values()),
                    balancing=balancing, **spent)
     return LinearModel(system, structure, rom, stage.equilibrium, velocity, stage.tip, timings,
@@ -617,48 +624,66 @@ def _assembled(roms, columns):
         krylov_states=(sum(m.krylov_states or m.n_states for m in roms) if hsv else None))
 
 
-def _surface_rom(projected, operator, points, order: int, columns, checks, rows, gust_tol,
-                 settings: LinearSettings, spent: dict):
-    """The reduced model of one control surface's inputs (``columns``: its deflection and rate):
-    ``order`` block moments at ``points``, then rounds of the full-order response to the
-    deflection with its backward-difference rate at the check points where the model's is off
-    by more than ``gust_tol`` (on the outputs ``rows``), the check refined around them, as the
-    gust's; block moments at spurious poles outside the unit circle. Returns the model, its
-    response error (None without a check) and the rounds; the check's seconds go to
-    ``spent["error_estimate"]``."""
-    columns = np.asarray(columns)
-    basis = KrylovBasis(projected, WakeProfiles(operator, points, order, projected.A.n_states))
+def _surface_roms(projected, operator, points, order: int, surfaces, checks, rows, gust_tol,
+                  settings: LinearSettings, spent: dict) -> list:
+    """The reduced models of the control surfaces' inputs, one a surface (``surfaces``: the
+    columns of each one's deflection and rate): ``order`` block moments at ``points``, then
+    rounds of the full-order response to the deflection with its backward-difference rate at
+    the check points where the model's is off by more than ``gust_tol`` (on the outputs
+    ``rows``), the check refined around them, as the gust's; block moments at spurious poles
+    outside the unit circle. The surfaces go through the rounds together, sharing the check
+    points and so each round's full-order solves. Returns (model, response error or None
+    without a check, rounds) a surface; the check's seconds go to ``spent["error_estimate"]``."""
+    surfaces = [np.asarray(c) for c in surfaces]
+    m = len(surfaces)
+    B = np.asarray(projected.B)
+    every = np.concatenate(surfaces)
+    bases = [KrylovBasis(projected, WakeProfiles(operator, points, order, projected.A.n_states)) for _ in surfaces]
     real = [z for z in points if abs(complex(z).imag) < 1e-14]
-    for z in real:
-        basis.add_moments(z, order, columns=columns)
-    basis.add_moments_at([z for z in points if abs(complex(z).imag) >= 1e-14], order, columns=columns)
-    responses = ResponseCheck(projected, [(int(columns[0]), int(columns[1]))], rows) if checks is not None else None
-    rounds, error = 0, None
-    while True:
-        rom = _driven_by(basis.project(order), columns)
-        unstable = np.empty(0) if rom.stable else _unstable_poles(rom)
-        ok = True
+    rest = [z for z in points if abs(complex(z).imag) >= 1e-14]
+    for group in [[z] for z in real] + ([rest] if rest else []):
+        moments = moment_vectors(projected, group, order, B[:, every])     # all surfaces together
+        for i, z in enumerate(group):
+            for j, basis in enumerate(bases):
+                basis.add_moment_vectors(z, [w[i][:, 2 * j:2 * j + 2] for w in moments])
+    responses = (ResponseCheck(projected, [(int(c[0]), int(c[1])) for c in surfaces], rows)
+                 if checks is not None else None)
+    roms, errors, rounds = [None] * m, [None] * m, [0] * m
+    unstable = [np.empty(0)] * m
+    active = list(range(m))
+    while active:
+        for j in active:
+            roms[j] = _driven_by(bases[j].project(order), surfaces[j])
+            unstable[j] = np.empty(0) if roms[j].stable else _unstable_poles(roms[j])
+        bad = {}
         if responses is not None:
             start = time.perf_counter()
-            per_point, error, _ = responses.errors(rom, checks, states=False)[0]
+            judged = responses.errors_each([roms[j] for j in active], checks, active)
             spent["error_estimate"] += time.perf_counter() - start
-            ok = error <= gust_tol
-        if (ok and unstable.size == 0) or rounds == settings.max_enrichments:
+            for j, (per_point, error) in zip(active, judged):
+                errors[j] = error
+                if error > gust_tol:
+                    bad[j] = per_point > gust_tol
+        going = [j for j in active if (j in bad or unstable[j].size) and rounds[j] < settings.max_enrichments]
+        if not going:
             break
-        rounds += 1
-        for z in unstable:
-            basis.add_moments(z, 1, columns=columns)
-        if not ok:
-            bad = per_point > gust_tol
-            basis.add_directions(checks[bad], responses.full_order(checks[bad])[1][:, 0])
-            checks = _refined_checks(checks, bad)
-    if unstable.size and settings.stabilise:
-        rom = _driven_by(basis.project(order, stabilise=True), columns)
-        if responses is not None:
-            start = time.perf_counter()
-            error = responses.errors(rom, checks, states=False)[0][1]
-            spent["error_estimate"] += time.perf_counter() - start
-    return rom, error, rounds
+        for j in going:
+            rounds[j] += 1
+            for z in unstable[j]:
+                bases[j].add_moments(z, 1, columns=surfaces[j])
+            if j in bad:
+                bases[j].add_directions(checks[bad[j]], responses.full_order(checks[bad[j]])[1][:, j])
+        if bad:
+            checks = _refined_checks(checks, np.any([bad[j] for j in going if j in bad], axis=0))
+        active = going
+    for j in range(m):
+        if unstable[j].size and settings.stabilise:
+            roms[j] = _driven_by(bases[j].project(order, stabilise=True), surfaces[j])
+            if responses is not None:
+                start = time.perf_counter()
+                errors[j] = responses.errors_each([roms[j]], checks, [j])[0][1]
+                spent["error_estimate"] += time.perf_counter() - start
+    return list(zip(roms, errors, rounds))
 
 
 def rescaled(model: LinearModel, velocity: float) -> AeroelasticSystem:

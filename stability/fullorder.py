@@ -272,18 +272,20 @@ class ResponseCheck:
         return (np.stack([self._h[k] for k in at], axis=-1),
                 np.stack([self._x[k] for k in at], axis=-1) if states else None)
 
-    def reduced(self, rom, points) -> np.ndarray:
-        """The reduced model's outputs (q, p, m) at ``points``: one Schur form of its A, then a
-        triangular solve a point."""
+    def reduced(self, rom, points, inputs=None) -> np.ndarray:
+        """The reduced model's outputs (q, p, m) at ``points`` (p the ``inputs``, positions in
+        the check's, default all): one Schur form of its A, then a triangular solve a point."""
         points = np.asarray(points, dtype=complex)
         U = self.directions(points)
+        if inputs is not None:
+            U = U[:, list(inputs)]
         A_r = np.asarray(rom.A, dtype=float)
         r = A_r.shape[0]
         T, Z = scipy.linalg.rsf2csf(*scipy.linalg.schur(A_r, output="real"))
         CZ = np.asarray(rom.C)[self.rows] @ Z
         BZ = Z.conj().T @ np.asarray(rom.B)
         D = np.asarray(rom.D)[self.rows]
-        out = np.empty((CZ.shape[0], len(self.inputs), points.size), dtype=complex)
+        out = np.empty((CZ.shape[0], U.shape[1], points.size), dtype=complex)
         diagonal = np.arange(r)
         for k, z in enumerate(points):
             shifted = -T
@@ -292,7 +294,7 @@ class ResponseCheck:
             out[:, :, k] = CZ @ y + D @ U[:, :, k]
         return out
 
-    def errors(self, rom, points, states: bool = True) -> list:
+    def errors(self, rom, points, states: bool = True, inputs=None) -> list:
         """Per input: the relative error of ``rom``'s response at each of ``points`` (per output,
         the largest error over the points over the largest full-order response there; each
         point's share of it), its largest, and the full-order states at the points.
@@ -304,6 +306,9 @@ class ResponseCheck:
         states : bool
             Return the states (else None in their place; :meth:`full_order` gives those of
             chosen points).
+        inputs : sequence of int or None
+            The inputs judged (positions in the check's; default all); the full-order solves
+            at new points are done for all of them.
 
         Returns
         -------
@@ -311,13 +316,29 @@ class ResponseCheck:
         (n_full, m) or None), one per input.
         """
         h_full, x = self.full_order(points, states)
-        h_rom = self.reduced(rom, points)
+        inputs = range(len(self.inputs)) if inputs is None else list(inputs)
+        h_rom = self.reduced(rom, points, inputs)
         out = []
-        for i in range(len(self.inputs)):
+        for k, i in enumerate(inputs):
             scale = np.maximum(np.abs(h_full[:, i]).max(axis=1, keepdims=True), 1e-300)
-            per_point = (np.abs(h_rom[:, i] - h_full[:, i]) / scale).max(axis=0)
+            per_point = (np.abs(h_rom[:, k] - h_full[:, i]) / scale).max(axis=0)
             out.append((per_point, float(per_point.max(initial=0.0)), None if x is None else x[:, i]))
         return out
+
+
+    def errors_each(self, roms, points, inputs) -> list:
+        """:meth:`errors` of several reduced models, each for its own input (``roms[k]`` for
+        ``inputs[k]``), the full-order solves at new points shared: (error per point, largest)
+        a model.
+
+        Parameters
+        ----------
+        roms : sequence of reduced systems.
+        points : (m,) complex z.
+        inputs : sequence of int, positions in the check's inputs, one a model.
+        """
+        self.full_order(points, states=False)          # the new points, all inputs together
+        return [self.errors(rom, points, states=False, inputs=[i])[0][:2] for rom, i in zip(roms, inputs)]
 
 
 def response_errors(full, rom, points, inputs, rows=slice(None)) -> list:

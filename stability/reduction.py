@@ -231,11 +231,20 @@ class KrylovBasis:
             raise ValueError("add_moments_at: complex points only (add_moments takes a real one)")
         moments = moment_vectors(self.system, points, order, self.B if columns is None else self.B[:, columns])
         for i, z in enumerate(points):
-            self._extend_compression([z], order)
-            for w in moments:
-                if self.add(np.hstack([np.real(w[i]), np.imag(w[i])])).shape[1] == 0:
-                    break
-            self.points.append(z)
+            self.add_moment_vectors(z, [w[i] for w in moments])
+
+    def add_moment_vectors(self, z, vectors) -> None:
+        """The Krylov sequence ``vectors`` (``(z I - A)^{-k} B u``, k = 1, 2, ..., e.g. from
+        :func:`moment_vectors`) at the point ``z``, as :meth:`add_moments` adds its own: the
+        real and imaginary parts of each in turn, stopping at the first that adds nothing."""
+        z = complex(z)
+        real = abs(z.imag) < 1e-14
+        self._extend_compression([z], len(vectors))
+        for w in vectors:
+            parts = np.real(w) if real else np.hstack([np.real(w), np.imag(w)])
+            if self.add(parts).shape[1] == 0:
+                break
+        self.points.append(z.real if real else z)
 
     def add_directions(self, points, vectors: np.ndarray, moment: int = 1) -> int:
         """Tangential directions: the real and imaginary parts of full-order states ``vectors``
@@ -276,13 +285,15 @@ class KrylovBasis:
 
 
 def moment_vectors(system, points, order: int, B: np.ndarray) -> list:
-    """The raw Krylov sequences ``(z I - A)^{-k} B``, k = 1 .. ``order``, at each of the complex
-    ``points``: one batched solve a moment (``system.solve_shifted`` with a shift per column).
-    Returns ``order`` lists, one (n, p) array a point."""
-    points = np.asarray(points, dtype=complex)
+    """The raw Krylov sequences ``(z I - A)^{-k} B``, k = 1 .. ``order``, at each of the
+    ``points`` (all real, or complex): one batched solve a moment (``system.solve_shifted``
+    with a shift per column). Returns ``order`` lists, one (n, p) array a point."""
+    points = np.asarray(points)
+    real = bool(np.all(np.abs(np.imag(points)) < 1e-14))
+    points = np.real(points).astype(float) if real else points.astype(complex)
     m, p = points.size, B.shape[1]
     shifts = np.repeat(points, p)
-    w = np.tile(np.asarray(B, dtype=complex), m)
+    w = np.tile(np.asarray(B, dtype=float if real else complex), m)
     out = []
     for _ in range(int(order)):
         w = system.solve_shifted(shifts, w)

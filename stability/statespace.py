@@ -26,7 +26,8 @@ import scipy.linalg as sla
 
 from .linear import ModalStructure, newmark_discrete
 
-__all__ = ["AeroelasticSystem", "couple", "select_signals", "sensor_label", "sensor_fraction", "with_upstream_aero"]
+__all__ = ["AeroelasticSystem", "couple", "select_signals", "sensor_label", "sensor_fraction", "with_upstream_aero",
+           "has_decomposition"]
 
 
 def sensor_label(span_fraction: float) -> str:
@@ -218,7 +219,9 @@ def with_upstream_aero(system: AeroelasticSystem, main: AeroelasticSystem) -> Ae
     ``w_q^H = w_p^H M_pq (z - M_qq)^-1``) and those of ``M_qq`` (right ``[(z - M_pp)^-1 M_pq v_q,
     v_q]``, left ``[0, w_q]``), in that order, each vector of unit norm: the cost of the
     small blocks' decompositions instead of the whole system's. Returns ``system``, its
-    decomposition cached (as :meth:`AeroelasticSystem.eigen_left` keeps it).
+    decomposition cached (as :meth:`AeroelasticSystem.eigen_left` keeps it), unless an
+    eigenvalue of ``M_qq`` equals one of main's (then it is computed whole when asked for);
+    :func:`has_decomposition` tells which.
 
     Parameters
     ----------
@@ -233,6 +236,8 @@ def with_upstream_aero(system: AeroelasticSystem, main: AeroelasticSystem) -> Ae
     M = np.asarray(system.A)
     if q.size == 0:
         return system
+    if has_decomposition(system):
+        raise ValueError("with_upstream_aero: the system's decomposition is computed already")
     if np.any(M[np.ix_(q, p)]) or main.A.shape[0] != p.size:
         raise ValueError("with_upstream_aero: the added aerodynamic states are not upstream of the others")
     lam, w_p, v_p = main.eigen_left()
@@ -258,6 +263,16 @@ def with_upstream_aero(system: AeroelasticSystem, main: AeroelasticSystem) -> Ae
     vr /= np.linalg.norm(vr, axis=0)
     system.__dict__.setdefault("_eig_cache", {})["left"] = (np.concatenate([lam, mu]).astype(complex), vl, vr)
     return system
+
+
+def has_decomposition(system: AeroelasticSystem) -> bool:
+    """Whether ``system``'s eigen-decomposition (with the left vectors) is computed already.
+
+    Parameters
+    ----------
+    system : AeroelasticSystem
+    """
+    return "left" in system.__dict__.get("_eig_cache", {})
 
 
 def select_signals(system, inputs=None, outputs=None):
