@@ -16,6 +16,7 @@ from .exceptions import Interrupted
 from .flutter import FlutterEvent, FlutterResult, StructuralModeError, flutter_sweep
 from .fullorder import FullOrderModes, RomError, full_order_eigenvalues
 from .mapping import StripMap
+from .maps import FlutterMap, flutter_map
 from .model import AeroelasticModel, FlightCondition, ModelMismatchError
 from .results import FrequencyResponse, load
 from .settings import CouplingSettings, LinearSettings, StaticSettings
@@ -29,11 +30,11 @@ from .wing import WingModel
 __all__ = [
     "AeroelasticConvergenceError", "AeroelasticModel", "AeroelasticStepper", "BendingTest", "Checkpoint",
     "CheckpointError", "ControlSurface", "ConvergenceStudy", "CouplingSettings", "DeformedModes", "FlightCondition",
-    "FlutterEvent", "FlutterResult", "FrequencyResponse", "FullOrderModes", "Interrupted", "LinearModel",
+    "FlutterEvent", "FlutterMap", "FlutterResult", "FrequencyResponse", "FullOrderModes", "Interrupted", "LinearModel",
     "LinearSettings", "ModelMismatchError", "RomError", "StaticEquilibrium", "StaticSettings", "StaticSweep",
     "StepResult", "StripMap",
     "StructuralModeError", "TimeHistory", "TorsionTest", "WingModel", "bending_test", "cases", "convergence_study",
-    "deformed_modes", "flutter_sweep", "full_order_eigenvalues", "gust_response", "linear_model", "load",
+    "deformed_modes", "flutter_map", "flutter_sweep", "full_order_eigenvalues", "gust_response", "linear_model", "load",
     "linear_system", "section_incidence_deg", "solve_equilibrium", "static_equilibrium", "static_sweep",
     "torsion_test",
 ]

@@ -156,7 +156,8 @@ def save(result, path) -> pathlib.Path:
 
 def load(path):
     """A saved result (:func:`save`, ``result.save``) as the ``xarray.Dataset`` its
-    ``to_xarray()`` gave, read into memory.
+    ``to_xarray()`` gave, read into memory; a flutter map's store as its map
+    (``stability.maps.FlutterMap.to_xarray``).
 
     Parameters
     ----------
@@ -167,6 +168,10 @@ def load(path):
     path, suffix = _format(path)
     if not path.exists():
         raise FileNotFoundError(f"no saved result at {str(path)!r}")
+    if (path / "map.json").is_file():            # a flutter map's store
+        from .maps import FlutterMap
+
+        return FlutterMap(path).to_xarray()
     if suffix == ".nc":
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             data = ds.load()
@@ -365,7 +370,7 @@ def flutter_dataset(result):
     if result.mode_shares is not None:
         coords["share"] = ["bending", "torsion", "in_plane"]
         data["mode_shares"] = variable(("velocity", "mode", "share"), result.mode_shares, "1")
-    settings = {k: v for k, v in result.settings.items() if k != "timings"}
+    settings = {k: v for k, v in result.settings.items() if "timings" not in k}     # run times are not results
     model = getattr(result, "model", None)
     attrs = attrs_of(kind="flutter", wing=None if model is None else model.wing.name, settings=settings)
     return xr.Dataset(data, coords, attrs=attrs)

@@ -254,6 +254,9 @@ def _kwargs_calls() -> dict:
             lambda: stability.flutter_sweep(_small_wing(), [10.0, 20.0], alpha_deg=1.0, **bogus),
         "stability.gust_response":
             lambda: stability.gust_response(_small_wing(), 10.0, 1.225, 1.0, None, 0.01, **bogus),
+        "stability.flutter_map":
+            lambda: stability.flutter_map(_small_wing(), [1.0], [10.0, 20.0], client="serial",
+                                          store=Path(tempfile.mkdtemp()) / "map.zarr", **bogus),
     }
 
 
