@@ -977,7 +977,26 @@ def hinfsyn(P: control.StateSpace, n_measurements: int, n_controls: int, *,
         raise ValueError(f"hinfsyn: no admissible controller for gamma_max = {gamma_max:g} ({str(error).strip()}): "
                          f"it is below the least achievable norm, or the problem has none; raise "
                          f"gamma_max or leave it None") from error
-    if discrete:
-        Ak, Bk, Ck, Dk = _discrete_image(Ak, Bk, Ck, Dk, T, "the controller")
-    K, cl = _named_loop(P, control.StateSpace(Ak, Bk, Ck, Dk, P.dt), m1, p1, P.dt)
+    # SB10AD's search can end where a Riccati solution is ill-conditioned and return a
+    # controller whose loop's norm is far above the gamma it reports (on a reduced Pazy plant:
+    # gamma 0.91 for a loop of 2.40, an X-Riccati condition of 1e-17): the loop is checked in
+    # the plant's own time base, and a gamma a step above is designed for directly (SLICOT's
+    # job 4) until the two agree
+    for _ in range(40):
+        Kd = _discrete_image(Ak, Bk, Ck, Dk, T, "the controller") if discrete else (Ak, Bk, Ck, Dk)
+        K, cl = _named_loop(P, control.StateSpace(*Kd, P.dt), m1, p1, P.dt)
+        loop_norm = float(control.linfnorm(cl)[0])
+        if loop_norm <= gamma * (1 + 1e-3):        # the norm's own accuracy near the optimum
+            break
+        gamma = gamma * (1 + max(gamma_tol or 0.0, 0.01))
+        with aerowarp.blas_threads("cpu"):
+            try:
+                gamma, Ak, Bk, Ck, Dk, *_, rcond = sb10ad(n, m, p, n_controls, n_measurements, gamma, A, B, C, D,
+                                                          job=4)
+            except SlycotArithmeticError:
+                continue
+    else:
+        raise RuntimeError(f"hinfsyn: SLICOT's controllers do not reach the norms they report (last: gamma "
+                           f"{gamma:.6g}, the loop's norm {loop_norm:.6g}); the plant may be ill-conditioned: "
+                           f"reduce it (balred) or scale its signals")
     return K, cl, float(gamma), np.asarray(rcond)

@@ -185,10 +185,11 @@ def test_h2syn_and_hinfsyn_stabilise_and_beat_no_control(plant):
     for s in (0.9, 1.1):
         assert control.norm(plant.lft(_with_gain(K, s)), p=2) > h2
 
-    # python-control's search for the exact optimum is ill-conditioned there (a controller pole
-    # runs off to infinity): on this plant SB10AD reported gamma 0.90 for a closed loop whose
-    # norm is 2.42. stability.timebase.hinfsyn stops the search 1 % short of it (gamma 1.2055,
-    # the closed loop's norm to 1e-5)
+    # SB10AD's search near the optimum is ill-conditioned (a controller pole runs off to
+    # infinity; a Riccati condition of 1e-17): on this plant it has reported gamma 0.90 for a
+    # closed loop whose norm is 2.42. stability.timebase.hinfsyn stops the search 1 % short of
+    # the optimum and checks the loop, designing for a gamma a step above where they disagree
+    # (measured: gamma 1.2084, the loop's norm 1.2083; the optimum about 1.2005)
     from stability.timebase import hinfsyn
 
     Kinf, cl_inf, gamma, _ = hinfsyn(plant, 1, 1, gamma_tol=1e-2)
