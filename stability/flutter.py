@@ -22,6 +22,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from .exceptions import Interrupted
+from .results import Saved
 
 __all__ = ["FlutterEvent", "FlutterResult", "flutter_sweep", "select_structural_modes", "track_modes",
            "find_events", "plot_vg", "plot_root_locus", "StructuralModeError", "basis_shares", "MODE_TYPES"]
@@ -71,7 +72,7 @@ class FlutterEvent:
 
 
 @dataclass(frozen=True)
-class FlutterResult:
+class FlutterResult(Saved):
     """Eigenvalues and tracked modes over a speed sweep.
 
     Attributes
@@ -196,22 +197,6 @@ class FlutterResult:
         from .results import flutter_dataset
 
         return flutter_dataset(self)
-
-    def save(self, path):
-        """Write :meth:`to_xarray` to ``path``; ``stability.load`` reads it back.
-
-        Parameters
-        ----------
-        path : str or path-like
-            A '.nc' file (NetCDF-4) or a '.zarr' store.
-
-        Returns
-        -------
-        pathlib.Path
-        """
-        from .results import save
-
-        return save(self, path)
 
     def summary(self) -> str:
         if not self.onsets:

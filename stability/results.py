@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FrequencyResponse", "load", "save", "check_writable"]
+__all__ = ["FrequencyResponse", "Saved", "load", "save", "check_writable"]
 
 AXES = ("x", "y", "z")
 _REAL, _IMAG = "__real", "__imag"
@@ -181,6 +181,24 @@ def load(path):
     return _join_complex(data)
 
 
+class Saved:
+    """What a result with ``to_xarray()`` shares: ``save(path)``."""
+
+    def save(self, path) -> pathlib.Path:
+        """Write :meth:`to_xarray` to ``path``; :func:`stability.load` reads it back.
+
+        Parameters
+        ----------
+        path : str or path-like
+            A '.nc' file (NetCDF-4) or a '.zarr' store.
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        return save(self, path)
+
+
 # ----------------------------------------------------------------------------- units
 _OUTPUT_UNITS = {"tip": "m", "root_F": "N", "root_M": "N m", "hinge": "N m", "eta": "1", "disp": "m",
                  "rot": "rad", "acc": "m/s^2", "axial": "N", "shear": "N", "torsion": "N m", "bending": "N m"}
@@ -202,7 +220,7 @@ def signal_units(name: str) -> str:
 
 
 @dataclass(frozen=True)
-class FrequencyResponse:
+class FrequencyResponse(Saved):
     """The frequency response of a linear model between named signals.
 
     Attributes
@@ -231,15 +249,6 @@ class FrequencyResponse:
                                      "the output per unit input, SI")}
         return xr.Dataset(data, coords, attrs=attrs_of(kind="frequency_response", **self.attrs))
 
-    def save(self, path) -> pathlib.Path:
-        """Write :meth:`to_xarray` to ``path``; :func:`stability.load` reads it back.
-
-        Parameters
-        ----------
-        path : str or path-like
-            A '.nc' file (NetCDF-4) or a '.zarr' store.
-        """
-        return save(self, path)
 
 
 # ----------------------------------------------------------------------------- builders

@@ -36,6 +36,7 @@ import structures as st
 
 from .mapping import span_nodes
 from .model import (MAX_INCIDENCE_DEG, STALL_WARNING, AeroelasticModel, FlightCondition, as_model)
+from .results import Saved
 from .settings import StaticSettings, resolve
 
 __all__ = ["StaticEquilibrium", "StaticSweep", "static_equilibrium", "static_sweep", "solve_equilibrium",
@@ -49,7 +50,7 @@ class AeroelasticConvergenceError(st.ConvergenceError):
 
 
 @dataclass(frozen=True)
-class StaticEquilibrium:
+class StaticEquilibrium(Saved):
     """A static aeroelastic equilibrium.
 
     Attributes
@@ -201,22 +202,6 @@ class StaticEquilibrium:
         from .results import static_dataset
 
         return static_dataset(self)
-
-    def save(self, path):
-        """Write :meth:`to_xarray` to ``path``; ``stability.load`` reads it back.
-
-        Parameters
-        ----------
-        path : str or path-like
-            A '.nc' file (NetCDF-4) or a '.zarr' store.
-
-        Returns
-        -------
-        pathlib.Path
-        """
-        from .results import save
-
-        return save(self, path)
 
     def internal_loads(self, span_fraction) -> dict:
         """The internal loads at ``span_fraction`` of the reference line (``structures.internal_loads``):
@@ -523,7 +508,7 @@ def _iterate(model: AeroelasticModel, condition: FlightCondition, settings: Stat
     )
 
 
-class StaticSweep(list):
+class StaticSweep(list, Saved):
     """The equilibria of :func:`static_sweep`, one per speed (a list), with ``to_xarray()`` (the
     equilibria's data along ``velocity``) and ``save(path)``."""
 
@@ -532,22 +517,6 @@ class StaticSweep(list):
         from .results import sweep_dataset
 
         return sweep_dataset(self)
-
-    def save(self, path):
-        """Write :meth:`to_xarray` to ``path``; ``stability.load`` reads it back.
-
-        Parameters
-        ----------
-        path : str or path-like
-            A '.nc' file (NetCDF-4) or a '.zarr' store.
-
-        Returns
-        -------
-        pathlib.Path
-        """
-        from .results import save
-
-        return save(self, path)
 
 
 def static_sweep(wing, speeds, alpha_deg: float | None = None, density: float = 1.225,

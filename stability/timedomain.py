@@ -39,6 +39,7 @@ from .controls import control_deflections
 from .linear import PITCH_AXIS
 from .mapping import span_nodes
 from .model import AeroelasticModel, FlightCondition, ModelMismatchError, as_model, fingerprint
+from .results import Saved
 from .settings import CouplingSettings, resolve
 from .statespace import sensor_fraction
 from .exceptions import Interrupted
@@ -716,7 +717,7 @@ class AeroelasticStepper:
 
 # ---------------------------------------------------------------------------- history
 @dataclass(frozen=True)
-class TimeHistory:
+class TimeHistory(Saved):
     """Histories of a coupled time-domain run.
 
     Attributes
@@ -805,22 +806,6 @@ class TimeHistory:
         from .results import history_dataset
 
         return history_dataset(self)
-
-    def save(self, path):
-        """Write :meth:`to_xarray` to ``path``; ``stability.load`` reads it back.
-
-        Parameters
-        ----------
-        path : str or path-like
-            A '.nc' file (NetCDF-4) or a '.zarr' store.
-
-        Returns
-        -------
-        pathlib.Path
-        """
-        from .results import save
-
-        return save(self, path)
 
     def internal_loads(self, span_fraction) -> dict:
         """The internal loads at ``span_fraction`` of the reference line at every output step
