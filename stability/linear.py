@@ -141,9 +141,7 @@ class ModalStructure:
         root_force_gain = -sp.csr_matrix(P.T @ J_root).T.toarray()
         # the reaction's static correction (the mode-acceleration method): the clamp's share of
         # the static deflection under the aerodynamic forces that the modes miss
-        loads = np.asarray((J.T @ P).todense())
-        residual = spla.splu(sp.csc_matrix(K)).solve(loads) - phi @ np.linalg.solve(Kr, phi.T @ loads)
-        root_correction = K_root @ residual
+        root_correction = K_root @ _residual_deflection(K, phi, Kr, np.asarray((J.T @ P).todense()))
         tip = 6 * beam.tip_node + np.arange(3)
         full = np.zeros((beam.n_dof, n_modes))
         full[free] = phi
@@ -165,9 +163,7 @@ class ModalStructure:
         ----------
         loads : (n_free,) or (n_free, k) ndarray
         """
-        loads = np.asarray(loads, dtype=float)
-        full = spla.spsolve(sp.csc_matrix(self.stiffness), loads)
-        return full.reshape(loads.shape) - self.shapes @ np.linalg.solve(self.K, self.shapes.T @ loads)
+        return _residual_deflection(self.stiffness, self.shapes, self.K, np.asarray(loads, dtype=float))
 
     def reaction_of(self, lattice_forces: np.ndarray, jacobian=None) -> np.ndarray:
         """(6,) the clamp's reaction (N, N m, G) to forces at the lattice vertices held on the
@@ -219,14 +215,36 @@ class ModalStructure:
             In [0, 1], from the root.
         """
         full = self._full_shapes()
-        q0 = self.state.q
-        gain = np.zeros((6, self.n_modes))
-        for k in range(self.n_modes):
-            h = 1e-6 / max(float(np.abs(full[:, k]).max()), 1e-300)
-            plus = st.internal_loads(self.beam, q0 + h * full[:, k], span_fraction)[0]
-            minus = st.internal_loads(self.beam, q0 - h * full[:, k], span_fraction)[0]
-            gain[:, k] = (plus - minus) / (2.0 * h)
-        return gain
+        return np.stack([internal_load_derivative(self.beam, self.state.q, full[:, k], span_fraction)
+                         for k in range(self.n_modes)], axis=1)
+
+
+def internal_load_derivative(beam: st.Beam, q: np.ndarray, direction: np.ndarray, span_fraction: float) -> np.ndarray:
+    """(6,) derivative of ``structures.internal_loads`` at ``span_fraction`` along ``direction``
+    (all dofs) at ``q``: central differences with a step of 1e-6 m or rad in the direction's
+    largest dof.
+
+    Parameters
+    ----------
+    beam : structures.Beam
+    q : (n_dof,) ndarray
+        The configuration (m, rad; G).
+    direction : (n_dof,) ndarray
+        The dofs' change.
+    span_fraction : float
+        In [0, 1], from the root.
+    """
+    h = 1e-6 / max(float(np.abs(direction).max()), 1e-300)
+    plus = st.internal_loads(beam, q + h * direction, span_fraction)[0]
+    minus = st.internal_loads(beam, q - h * direction, span_fraction)[0]
+    return (plus - minus) / (2.0 * h)
+
+
+def _residual_deflection(stiffness, shapes: np.ndarray, modal_stiffness: np.ndarray, loads: np.ndarray) -> np.ndarray:
+    """``(K^-1 - Phi K_r^-1 Phi^T) loads``: the static deflection under ``loads`` (free dofs;
+    one column or several) that the modes ``Phi`` miss."""
+    full = spla.splu(sp.csc_matrix(stiffness)).solve(loads)
+    return full - shapes @ np.linalg.solve(modal_stiffness, shapes.T @ loads)
 
 
 def newmark_discrete(M: np.ndarray, C: np.ndarray, K: np.ndarray, dt: float):

@@ -264,8 +264,8 @@ def _sigterm_as_interrupt():
 
 @contextmanager
 def _executor(client, workers: int | None):
-    """(submit, as_completed, cancel) for the map's tasks: a Dask client (made for the map where
-    ``client`` is None or an address) or, for "serial", this process."""
+    """Where the map's tasks run: a Dask client (made for the map, and closed after it, where
+    ``client`` is None or an address), or "serial" for this process."""
     if isinstance(client, str) and client == "serial":
         yield "serial"
         return
@@ -356,18 +356,17 @@ def flutter_map(wings, angles, speeds, density: float = 1.225, store="flutter_ma
     bar = tqdm(total=len(wings) * angles.size, initial=len(wings) * angles.size - len(todo), desc="flutter map",
                unit="task", disable=not progress)
     computed = 0
-    sweep_options = {k: v for k, v in options.items()}
     try:
         with _sigterm_as_interrupt(), _executor(client, workers) as runner:
             if runner == "serial":
                 for w, a in todo:
-                    _write(store, w, a, *_flutter_task(wings[w], a, speeds, density, sweep_options))
+                    _write(store, w, a, *_flutter_task(wings[w], a, speeds, density, options))
                     computed += 1
                     bar.update()
             else:
                 from dask.distributed import as_completed
 
-                futures = {runner.submit(_flutter_task, wings[w], a, speeds, density, sweep_options,
+                futures = {runner.submit(_flutter_task, wings[w], a, speeds, density, options,
                                          key=f"flutter-{w}-{_task_name(a)}-{os.getpid()}", pure=False): (w, a)
                            for w, a in todo}
                 try:

@@ -26,7 +26,7 @@ import scipy.linalg as sla
 
 import structures as st
 
-from .linear import ModalStructure, newmark_discrete
+from .linear import ModalStructure, internal_load_derivative, newmark_discrete
 from .mapping import span_nodes
 
 __all__ = ["AeroelasticSystem", "couple", "select_signals", "sensor_label", "sensor_fraction", "with_upstream_aero",
@@ -278,11 +278,8 @@ def _pitch_rigid_outputs(pitch, D, outputs: list, theta: int, acc: int):
             continue
         signal = name.split("@")[0]
         if signal in st.INTERNAL_LOADS:
-            if fraction not in loads:       # the loads of the static correction, by central differences
-                h = 1e-6 / max(float(np.abs(c).max()), 1e-300)
-                q0 = pitch.state.q
-                loads[fraction] = (st.internal_loads(pitch.beam, q0 + h * c, fraction)[0]
-                                   - st.internal_loads(pitch.beam, q0 - h * c, fraction)[0]) / (2 * h)
+            if fraction not in loads:       # the loads of the static correction
+                loads[fraction] = internal_load_derivative(pitch.beam, pitch.state.q, c, fraction)
             D[row, theta] += loads[fraction][st.INTERNAL_LOADS.index(signal)]
             continue
         i, j, t = span_nodes(pitch.beam, fraction)
@@ -400,10 +397,10 @@ def select_signals(system, inputs=None, outputs=None):
             source = name
         elif form_rate:
             formed, source = {rate: (1 / dt, -1 / dt, 0.0)}, name
-        elif form_acc:                      # from the rate the caller gives
-            formed, source = {acc: (1 / dt, -1 / dt, 0.0)}, rate if rate in inputs else name
-            if source == name:
-                formed = {acc: (1 / dt**2, -2 / dt**2, 1 / dt**2)}
+        elif form_acc and rate in inputs:   # from the rate the caller gives
+            formed, source = {acc: (1 / dt, -1 / dt, 0.0)}, rate
+        elif form_acc:                      # no rate input: from the deflections
+            formed, source = {acc: (1 / dt**2, -2 / dt**2, 1 / dt**2)}, name
         else:
             continue
         A, B, C, D = _backward_differences(A, B, C, D, in_names, source, formed)

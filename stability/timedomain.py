@@ -1147,10 +1147,13 @@ class _FeedbackLoop:
         if any(n.startswith("hinge_") for n in self.inputs):
             values.update({f"hinge_{k}": v for k, v in stepper.hinge_moments(forces).items()})
         state = stepper.beam_state
+        loads = {}                          # the internal loads, once a station
         for name, fraction in self.points.items():
             signal = name.split("@")[0]
             if signal in st.INTERNAL_LOADS:
-                values[name] = float(st.internal_loads(stepper.beam, state.q, fraction)[0, st.INTERNAL_LOADS.index(signal)])
+                if fraction not in loads:
+                    loads[fraction] = st.internal_loads(stepper.beam, state.q, fraction)[0]
+                values[name] = float(loads[fraction][st.INTERNAL_LOADS.index(signal)])
                 continue
             kind, axis = signal.split("_")
             i, j, t = span_nodes(stepper.beam, fraction)
