@@ -26,6 +26,13 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import warp as wp
 
+# Warp announces its start and every module it loads on stdout; a library prints nothing unless
+# asked (``warp.config.log_level = warp.LOG_INFO`` after importing aerowarp, or
+# ``warp.config.quiet = False`` before Warp 1.20, brings the messages back); warnings still show
+wp.config.quiet = True
+if hasattr(wp, "LOG_WARNING"):
+    wp.config.log_level = wp.LOG_WARNING
+
 from . import kernels
 
 _pool: ThreadPoolExecutor | None = None

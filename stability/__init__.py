@@ -16,7 +16,7 @@ from .exceptions import Interrupted
 from .flutter import FlutterEvent, FlutterResult, StructuralModeError, flutter_sweep
 from .fullorder import FullOrderModes, RomError, full_order_eigenvalues
 from .mapping import StripMap
-from .maps import FlutterMap, flutter_map
+from .maps import FlutterMap, GustBatch, StaticMap, flutter_map, gust_batch, open_map, static_map
 from .model import AeroelasticModel, FlightCondition, ModelMismatchError
 from .results import FrequencyResponse, load
 from .settings import CouplingSettings, LinearSettings, StaticSettings
@@ -29,12 +29,12 @@ from .wing import WingModel
 
 __all__ = [
     "AeroelasticConvergenceError", "AeroelasticModel", "AeroelasticStepper", "BendingTest", "Checkpoint",
-    "CheckpointError", "ControlSurface", "ConvergenceStudy", "CouplingSettings", "DeformedModes", "FlightCondition",
-    "FlutterEvent", "FlutterMap", "FlutterResult", "FrequencyResponse", "FullOrderModes", "Interrupted", "LinearModel",
-    "LinearSettings", "ModelMismatchError", "RomError", "StaticEquilibrium", "StaticSettings", "StaticSweep",
-    "StepResult", "StripMap",
-    "StructuralModeError", "TimeHistory", "TorsionTest", "WingModel", "bending_test", "cases", "convergence_study",
-    "deformed_modes", "flutter_map", "flutter_sweep", "full_order_eigenvalues", "gust_response", "linear_model", "load",
-    "linear_system", "section_incidence_deg", "solve_equilibrium", "static_equilibrium", "static_sweep",
-    "torsion_test",
+    "CheckpointError", "ControlSurface", "ConvergenceStudy", "CouplingSettings", "DeformedModes",
+    "FlightCondition", "FlutterEvent", "FlutterMap", "FlutterResult", "FrequencyResponse", "FullOrderModes",
+    "GustBatch", "Interrupted", "LinearModel", "LinearSettings", "ModelMismatchError", "RomError",
+    "StaticEquilibrium", "StaticMap", "StaticSettings", "StaticSweep", "StepResult", "StripMap",
+    "StructuralModeError", "TimeHistory", "TorsionTest", "WingModel", "bending_test", "cases",
+    "convergence_study", "deformed_modes", "flutter_map", "flutter_sweep", "full_order_eigenvalues", "gust_batch",
+    "gust_response", "linear_model", "linear_system", "load", "open_map", "section_incidence_deg",
+    "solve_equilibrium", "static_equilibrium", "static_map", "static_sweep", "torsion_test"
 ]

@@ -59,7 +59,7 @@ class FlutterEvent:
     bracket : (float, float) or None
         The two speeds of the result between which the crossing is interpolated, m/s: adjacent
         speeds of the sweep, or with ``flutter_sweep(refine=True)`` the final bracket of the
-        bisection (at most ``refine_tol`` wide). None for a divergence.
+        refinement (at most ``refine_tol`` wide). None for a divergence.
     """
 
     speed: float
@@ -100,7 +100,7 @@ class FlutterResult(Saved):
         Where the damping is the full-order model's (``flutter_sweep(verify=True)``: the modes
         whose damping's sign the reduced model could not decide).
     refined : (n_v,) bool or None
-        The speeds that ``flutter_sweep(refine=True)`` added to bisect the events (False: the
+        The speeds that ``flutter_sweep(refine=True)`` added to bracket the events (False: the
         speeds asked for); None without refinement.
     """
 
@@ -197,6 +197,41 @@ class FlutterResult(Saved):
         from .results import flutter_dataset
 
         return flutter_dataset(self)
+
+    @classmethod
+    def from_xarray(cls, dataset) -> "FlutterResult":
+        """The FlutterResult of its dataset (:meth:`to_xarray`, ``stability.load`` of a saved
+        sweep, a map's ``result(wing, alpha)``), for plots and tables; without its model
+        (``model`` is None) and with the settings as saved (plain values, the run times left
+        out).
+
+        Parameters
+        ----------
+        dataset : xarray.Dataset
+            A flutter sweep's dataset (``attrs["kind"] == "flutter"``).
+        """
+        import json
+
+        if dataset.attrs.get("kind") != "flutter":
+            raise ValueError(f"dataset: not a flutter sweep's (its kind is {dataset.attrs.get('kind')!r})")
+
+        def values(name, dtype=None):
+            if name not in dataset.variables:
+                return None
+            out = np.asarray(dataset[name].values)
+            return out.astype(dtype) if dtype is not None else out
+
+        brackets = values("event_bracket")
+        events = [FlutterEvent(float(dataset["event_speed"].values[k]), float(dataset["event_frequency_hz"].values[k]),
+                               float(dataset["event_tip_deflection"].values[k]), str(dataset["event_kind"].values[k]),
+                               int(dataset["event_mode"].values[k]), bool(dataset["event_uncertain"].values[k]),
+                               None if np.isnan(brackets[k]).any() else (float(brackets[k, 0]), float(brackets[k, 1])))
+                  for k in range(dataset.sizes.get("event", 0))]
+        settings = json.loads(dataset.attrs["settings"]) if "settings" in dataset.attrs else {}
+        return cls(values("velocity"), values("eigenvalues"), values("damping"), values("frequency_hz"),
+                   values("tracked"), values("tip_deflection"), events, settings, None,
+                   values("damping_error"), values("verified", bool), values("mode_shares"),
+                   values("refined", bool))
 
     def summary(self) -> str:
         if not self.onsets:
@@ -410,16 +445,19 @@ def flutter_sweep(
     once, at the median speed, and rescales that model to every speed
     (:func:`~stability.aeroelastic.rescaled`).
 
-    ``refine=True`` then bisects every event: the two speeds around it bracket it, a model is
-    made at the bracket's midpoint (deformed: its static equilibrium continued from the lower
-    bracketing speed's, the direction the sweep came from; undeformed: the rescaled model), the
-    modes are tracked again over all the speeds so far, and the half that holds the sign change
-    is kept, until every bracket is at most ``refine_tol`` wide; all events are bisected at
-    once, round by round, and an event that the re-tracking moves or adds is bisected alike.
-    Each event is then interpolated inside its final bracket (:attr:`FlutterEvent.bracket`),
-    and the added speeds are in the result's arrays (:attr:`FlutterResult.refined`). About
-    ``log2(step / refine_tol)`` models per event (7 from a 4 m/s step to 0.05 m/s). An event
-    the given speeds miss (a mode unstable over less than one step) is not found.
+    ``refine=True`` then narrows every event's bracket (the two speeds around it): models are
+    made at the two speeds ``refine_tol / 2`` either side of the crossing interpolated from the
+    bracket's damping, or at its midpoint where the bracket is at most ``2 refine_tol`` wide or
+    the interpolation cannot be trusted (deformed: each static equilibrium continued from the
+    lower bracketing speed's, the direction the sweep came from; undeformed: the rescaled
+    model); the modes are tracked again over all the speeds so far and the part that holds the
+    sign change is kept, until every bracket is at most ``refine_tol`` wide. All events are
+    narrowed at once, round by round, and an event that the re-tracking moves or adds is
+    narrowed alike. Each event is then interpolated inside its final bracket
+    (:attr:`FlutterEvent.bracket`), and the added speeds are in the result's arrays
+    (:attr:`FlutterResult.refined`). A smooth damping needs two to four models per event (from a
+    4 m/s step to 0.05 m/s; bisection would need 7), a bracket the interpolation misleads at
+    most the halvings of bisection, twice. An event the given speeds miss (a mode unstable over less than one step) is not found.
 
     Parameters
     ----------
@@ -680,15 +718,47 @@ def _assemble(velocities: np.ndarray, results: list, info: dict, model, step: fl
                          verified if estimated else None, shares)
 
 
-def _refine_events(velocities: np.ndarray, results: list, states: list, compute, tol: float, model, bar):
-    """Bisect the bracket of every event of a sweep until it is at most ``tol`` (m/s) wide.
+def _probes(lo: float, hi: float, speeds: np.ndarray, damping: np.ndarray, tol: float) -> list:
+    """The speeds at which to look next for a damping's sign change inside the bracket
+    ``[lo, hi]``, from the mode's damping at the bracket's ends and the samples next to them
+    (``speeds``, ``damping``, increasing speeds): the two speeds ``tol / 2`` either side of the
+    crossing interpolated there (kept inside the bracket, its ends left out), so that a crossing
+    found to within ``tol / 2`` is bracketed to ``tol`` at once, and otherwise the bracket
+    shrinks to the side of it. The crossing is the root inside the bracket of the parabola
+    through the three samples nearest the linear interpolation's (the samples a round adds sit
+    close to the crossing, so the next round's parabola is the better for them), or that linear
+    interpolation. The midpoint where the bracket is at most ``2 tol`` wide or its ends do not
+    change sign (the tracking moved the event)."""
+    width = hi - lo
+    ends = damping[[int(np.flatnonzero(speeds == lo)[0]), int(np.flatnonzero(speeds == hi)[0])]]
+    if width <= 2 * tol or not np.all(np.isfinite(ends)) or ends[0] * ends[1] >= 0:
+        return [0.5 * (lo + hi)]
+    root = lo + width * ends[0] / (ends[0] - ends[1])
+    usable = np.isfinite(damping)
+    if np.count_nonzero(usable) >= 3:
+        x, d = speeds[usable], damping[usable]
+        near = np.argsort(np.abs(x - root))[:3]
+        shift = x[near] - root
+        c2, c1, c0 = np.polyfit(shift / width, d[near], 2)
+        roots = root + width * np.roots([c2, c1, c0]) if abs(c2) > 1e-300 else np.array([])
+        inside = [r.real for r in np.atleast_1d(roots) if abs(r.imag) <= 1e-12 * width and lo < r.real < hi]
+        if len(inside) == 1:
+            root = inside[0]
+    root = min(max(root, lo + 0.5 * tol), hi - 0.5 * tol)
+    return [p for p in (root - 0.5 * tol, root + 0.5 * tol) if lo + 1e-9 * width < p < hi - 1e-9 * width]
 
-    Each round tracks the modes over all the speeds so far (:func:`_assemble`), takes the
-    midpoint of every bracket wider than ``tol`` (one for the events of one bracket) and has
-    ``compute(speeds, starts)`` make the models there, ``starts`` the states (equilibria, or
-    None) of the speed below each; it returns the per-speed results, their states and None or
-    where it stopped (as :func:`_deformed_sweep`). The rounds are capped at twice the halvings
-    the widest gap needs, plus two (an event the re-tracking moves starts its halving again).
+
+def _refine_events(velocities: np.ndarray, results: list, states: list, compute, tol: float, model, bar):
+    """Narrow the bracket of every event of a sweep until it is at most ``tol`` (m/s) wide.
+
+    Each round tracks the modes over all the speeds so far (:func:`_assemble`), takes for every
+    bracket wider than ``tol`` the speeds of :func:`_probes` (a damping that is nearly linear
+    across the bracket is bracketed to ``tol`` by two models; a midpoint where the interpolation
+    cannot be trusted) and has ``compute(speeds, starts)`` make the models there, ``starts`` the
+    states (equilibria, or None) of the speed below each; it returns the per-speed results, their
+    states and None or where it stopped (as :func:`_deformed_sweep`). The rounds are capped at
+    twice the halvings the widest gap needs, plus two (an event the re-tracking moves starts
+    again).
 
     Returns the speeds, results, a mask of the added speeds (all sorted by speed) and None or
     where ``compute`` stopped.
@@ -702,14 +772,18 @@ def _refine_events(velocities: np.ndarray, results: list, states: list, compute,
     for _ in range(rounds):
         with warnings.catch_warnings():     # the final assembly warns
             warnings.simplefilter("ignore")
-            events = _assemble(np.array(v), res, {}, model).onsets
-        wide = [e.bracket for e in events if e.bracket is not None and e.bracket[1] - e.bracket[0] > tol]
+            sweep = _assemble(np.array(v), res, {}, model)
+        wide = {(e.bracket, e.mode) for e in sweep.onsets
+                if e.bracket is not None and e.bracket[1] - e.bracket[0] > tol}
         if not wide:
             break
-        left = sum(int(np.ceil(np.log2((hi - lo) / tol))) for lo, hi in set(wide))
-        bar.total = bar.n + left
+        probes = set()
+        for (lo, hi), mode in wide:
+            near = slice(max(v.index(lo) - 1, 0), v.index(hi) + 2)     # the ends and their neighbours
+            probes.update(_probes(lo, hi, np.array(v[near]), sweep.damping[near, mode], tol))
+        mids = sorted(probes)
+        bar.total = bar.n + len(mids)
         bar.refresh()
-        mids = sorted({0.5 * (lo + hi) for lo, hi in wide})
         below = [bisect.bisect_left(v, m) - 1 for m in mids]
         new, new_states, stop = compute(mids, [sts[i] for i in below])
         for m, r, s in zip(mids, new, new_states):
@@ -723,7 +797,7 @@ def _refine_events(velocities: np.ndarray, results: list, states: list, compute,
             return np.array(v), res, added, stop
     else:
         warnings.warn(f"flutter_sweep: an event's bracket is still wider than refine_tol = {tol:g} m/s "
-                      f"after {rounds} rounds of bisection (the tracking moves it)", stacklevel=3)
+                      f"after {rounds} rounds of refinement (the tracking moves it)", stacklevel=3)
     return np.array(v), res, added, None
 
 

@@ -1,20 +1,26 @@
-"""Parameter maps: flutter sweeps over wings and root angles as tasks, on Dask, into a store that
-keeps every finished task.
+"""Parameter maps: many sweeps or runs as tasks, on Dask, into a store that keeps every finished
+task.
 
-``flutter_map(wings, angles, speeds, store="pazy.zarr")`` runs one :func:`~stability.flutter_sweep`
-per wing and root angle (the angle's continuation chain in speed, refined by bisection). Each
-task's result is written to the store as soon as it finishes, by an atomic rename, so an
+- :func:`flutter_map` runs one :func:`~stability.flutter_sweep` per wing and root angle (the
+  angle's continuation chain in speed, refined by bisection);
+- :func:`static_map` one :func:`~stability.static_sweep` per wing and root angle;
+- :func:`gust_batch` one :func:`~stability.gust_response` per wing and named gust (a gust-length
+  sweep, say).
+
+Each task's result is written to the store as soon as it finishes, by an atomic rename, so an
 interrupted map (Ctrl-C, SIGTERM, a crash) leaves a consistent store, and a rerun with the same
 store computes only what is missing. A task that fails records its error beside the results and
 the others go on. With ``client=None`` the tasks run on a ``dask.distributed.LocalCluster`` of
-one single-threaded worker per core; a ``dask.distributed.Client`` or a scheduler address runs
+single-threaded workers, one per core; a ``dask.distributed.Client`` or a scheduler address runs
 them on that cluster unchanged; ``client="serial"`` runs them one after the other in this
 process.
 
-The store is a folder: ``map.json`` (what the map is: wings, angles, speeds, settings), one Zarr
-store per finished task (``<wing>/alpha_<angle>.zarr``, a FlutterResult's ``to_xarray()``) and
-``<wing>/alpha_<angle>.error.txt`` for a failed one. ``stability.load(store)`` reads the map back
-(:meth:`FlutterMap.to_xarray`); ``FlutterMap(store).result(wing, angle)`` one task's dataset.
+The store is a folder: ``map.json`` (what the map is: its kind, wings, angles or gusts, speeds,
+settings), one Zarr store per finished task (``<wing>/alpha_<angle>.zarr`` or
+``<wing>/<gust>.zarr``: the result's ``to_xarray()``) and ``<wing>/<task>.error.txt`` for a
+failed one. ``stability.load(store)`` reads the map back (its ``to_xarray()``);
+:func:`open_map` gives the map's object (:class:`FlutterMap`, :class:`StaticMap` or
+:class:`GustBatch`), whose ``result(wing, key)`` is one task's dataset.
 """
 
 from __future__ import annotations
@@ -27,19 +33,31 @@ import signal
 import traceback
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
 from .exceptions import Interrupted
 from .results import _xarray, attrs_of, check_writable, load, save, variable
 
-__all__ = ["FlutterMap", "flutter_map"]
+__all__ = ["FlutterMap", "GustBatch", "StaticMap", "flutter_map", "gust_batch", "local_client", "open_map",
+           "static_map"]
 
 _META = "map.json"
 
 
-def _task_name(alpha: float) -> str:
-    return f"alpha_{float(alpha):g}".replace("-", "m").replace(".", "p")
+def _task_name(key) -> str:
+    """A task's file name: a gust's own name, or ``alpha_<angle>`` ('p' for the point, 'm' for
+    a minus sign)."""
+    if isinstance(key, str):
+        return key
+    return f"alpha_{float(key):g}".replace("-", "m").replace(".", "p")
+
+
+def _check_name(name, what: str) -> str:
+    if not isinstance(name, str) or not name or not name.replace("_", "").replace("-", "").isalnum():
+        raise ValueError(f"{what}: the name {name!r} must be letters, digits, '-' or '_' (it names a file)")
+    return name
 
 
 def _as_wings(wings) -> dict:
@@ -52,8 +70,7 @@ def _as_wings(wings) -> dict:
     if not isinstance(wings, dict) or not wings:
         raise TypeError(f"wings must be a WingModel or a non-empty dict of named WingModels, got {type(wings).__name__}")
     for name, wing in wings.items():
-        if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
-            raise ValueError(f"wings: the name {name!r} must be letters, digits, '-' or '_' (it names a folder)")
+        _check_name(name, "wings")
         if not isinstance(wing, (WingModel, AeroelasticModel)):
             raise TypeError(f"wings[{name!r}] must be a WingModel, got {type(wing).__name__}")
     return dict(wings)
@@ -70,114 +87,203 @@ def _grid(values, name: str, increasing: bool) -> np.ndarray:
     return out
 
 
+def _per_wing(values, wings: dict, name: str, increasing: bool) -> dict:
+    """``values`` (one sequence for every wing, or a dict of each wing's) as {wing: array}."""
+    if not isinstance(values, dict):
+        grid = _grid(values, name, increasing)
+        return {w: grid for w in wings}
+    if set(values) != set(wings):
+        extra, lacking = sorted(set(values) - set(wings)), sorted(set(wings) - set(values))
+        raise ValueError(f"{name}: a dict needs one entry per wing (extra {extra}, missing {lacking})")
+    return {w: _grid(values[w], f"{name}[{w!r}]", increasing) for w in wings}
+
+
+def _spans(wings: dict) -> dict:
+    """Each wing's semi-span, m (for plots in % span)."""
+    return {w: float(getattr(wing, "wing", wing).semi_span) for w, wing in wings.items()}
+
+
+def _check_density(density) -> float:
+    if not (np.isfinite(density) and density > 0):
+        raise ValueError(f"density must be positive (kg/m^3), got {density!r}")
+    return float(density)
+
+
+def _check_options(options: dict, functions, settings_classes, taken, caller: str) -> None:
+    """``options`` of a map: keywords of its functions or fields of their settings classes,
+    checked before any work (a TypeError naming the unknown ones)."""
+    import dataclasses
+    import inspect
+
+    known = set().union(*(inspect.signature(f).parameters for f in functions))
+    known |= {f.name for cls in settings_classes for f in dataclasses.fields(cls)}
+    known -= set(taken) | {"options"}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise TypeError(f"{caller}() got unexpected keyword arguments {unknown}; it passes on: {sorted(known)}")
+
+
 @dataclass(frozen=True)
-class FlutterMap:
-    """A flutter map's store, read back.
+class _Store:
+    """What every map's store shares: its tasks (wing, key), their status, results and errors.
 
     Attributes
     ----------
     store : pathlib.Path
         The map's folder.
     computed : int
-        Tasks this call of :func:`flutter_map` computed (0 for a store opened by hand).
+        Tasks the call that returned it computed (0 for a store opened by hand).
     """
 
     store: pathlib.Path
     computed: int = 0
     _meta: dict = field(default=None, init=False, repr=False, compare=False)
+    KIND: ClassVar[str] = ""
 
     def __post_init__(self):
         store = pathlib.Path(self.store)
         meta_path = store / _META
         if not meta_path.is_file():
-            raise FileNotFoundError(f"{str(store)!r} is not a flutter map's store (no {_META})")
+            raise FileNotFoundError(f"{str(store)!r} is not a map's store (no {_META})")
+        meta = json.loads(meta_path.read_text())
+        kind = meta.get("kind", "flutter_map")
+        if kind != self.KIND:
+            raise ValueError(f"{str(store)!r} holds a {kind}, not a {self.KIND}: open it with stability.open_map")
         object.__setattr__(self, "store", store)
-        object.__setattr__(self, "_meta", json.loads(meta_path.read_text()))
+        object.__setattr__(self, "_meta", meta)
 
     @property
     def wings(self) -> list:
         return list(self._meta["wings"])
 
-    @property
-    def angles(self) -> np.ndarray:
-        return np.asarray(self._meta["angles"], dtype=float)
+    def keys(self, wing: str) -> list:
+        """The task keys of ``wing``: its root angles (deg), or its gusts' names."""
+        raise NotImplementedError
 
-    def _path(self, wing: str, alpha: float, suffix: str) -> pathlib.Path:
-        return self.store / wing / (_task_name(alpha) + suffix)
+    def _path(self, wing: str, key, suffix: str) -> pathlib.Path:
+        return self.store / wing / (_task_name(key) + suffix)
 
-    def status(self, wing: str, alpha: float) -> str:
-        """"done", "failed" or "missing".
+    def status(self, wing: str, key) -> str:
+        """"done", "failed", "missing", or "none" (not a task of the map).
 
         Parameters
         ----------
         wing : str
             The wing's name in the map.
-        alpha : float
-            The root angle, deg.
+        key : float or str
+            The task's root angle (deg) or gust name.
         """
-        if self._path(wing, alpha, ".zarr").exists():
+        if self._path(wing, key, ".zarr").exists():
             return "done"
-        return "failed" if self._path(wing, alpha, ".error.txt").exists() else "missing"
+        if self._path(wing, key, ".error.txt").exists():
+            return "failed"
+        names = [_task_name(k) for k in self.keys(wing)] if wing in self.wings else []
+        return "missing" if _task_name(key) in names else "none"
 
-    def result(self, wing: str, alpha: float):
-        """The task's FlutterResult as its ``xarray.Dataset`` (``FlutterResult.to_xarray``).
+    def result(self, wing: str, key):
+        """The task's result as its ``xarray.Dataset`` (the result's ``to_xarray``).
 
         Parameters
         ----------
         wing : str
             The wing's name in the map.
-        alpha : float
-            The root angle, deg.
+        key : float or str
+            The task's root angle (deg) or gust name.
         """
-        if self.status(wing, alpha) != "done":
-            raise KeyError(f"the map has no result for {wing!r} at {alpha:g} deg ({self.status(wing, alpha)})")
-        return load(self._path(wing, alpha, ".zarr"))
+        state = self.status(wing, key)
+        if state != "done":
+            raise KeyError(f"the map has no result for {wing!r} at {key!r} ({state})")
+        return load(self._path(wing, key, ".zarr"))
 
     @property
     def errors(self) -> dict:
-        """{(wing, alpha_deg): the error's text} of the failed tasks."""
-        return {(w, float(a)): self._path(w, a, ".error.txt").read_text()
-                for w in self.wings for a in self.angles if self.status(w, a) == "failed"}
+        """{(wing, key): the error's text} of the failed tasks."""
+        return {(w, k): self._path(w, k, ".error.txt").read_text()
+                for w in self.wings for k in self.keys(w) if self.status(w, k) == "failed"}
 
     @property
     def complete(self) -> bool:
-        return all(self.status(w, a) == "done" for w in self.wings for a in self.angles)
+        return all(self.status(w, k) == "done" for w in self.wings for k in self.keys(w))
+
+    def _settings(self) -> dict:
+        return {k: v for k, v in self._meta.items() if k not in ("wings", "angles", "gusts", "kind")}
+
+    def summary(self) -> str:
+        lines = [f"{self.KIND.replace('_', ' ')} {self.store}: {sum(len(self.keys(w)) for w in self.wings)} "
+                 f"task(s) over {len(self.wings)} wing(s)"]
+        for w in self.wings:
+            for k in self.keys(w):
+                state = self.status(w, k)
+                text = self._describe(self.result(w, k)) if state == "done" else state
+                label = f"{k:g} deg" if not isinstance(k, str) else k
+                lines.append(f"  {w:>16s}  {label:>10s}  {text}")
+        return "\n".join(lines)
+
+    def _describe(self, dataset) -> str:
+        return "done"
+
+
+class _AngleMap(_Store):
+    """A map whose tasks are root angles, deg (``map.json``'s ``angles``: a list for every wing,
+    or a dict of each wing's)."""
+
+    def keys(self, wing: str) -> list:
+        angles = self._meta["angles"]
+        return [float(a) for a in (angles[wing] if isinstance(angles, dict) else angles)]
+
+    @property
+    def angles(self) -> np.ndarray:
+        """Every root angle of the map (of any wing), increasing, deg."""
+        return np.array(sorted({a for w in self.wings for a in self.keys(w)}), dtype=float)
+
+    def angles_of(self, wing: str) -> np.ndarray:
+        """The root angles of ``wing``'s tasks, deg."""
+        return np.asarray(self.keys(wing), dtype=float)
+
+    def _status_grid(self) -> np.ndarray:
+        return np.array([[self.status(w, a) for a in self.angles] for w in self.wings], dtype=str)
+
+
+class FlutterMap(_AngleMap):
+    """A flutter map's store, read back (:func:`flutter_map`); tasks are (wing, root angle)."""
+
+    KIND = "flutter_map"
 
     def to_xarray(self):
         """The map as an ``xarray.Dataset``: per wing and angle (dims ``wing``, ``alpha``) the
-        first onset's speed (``flutter_speed``, m/s; NaN: none in the speeds, or not computed),
-        its frequency and tip deflection, and the task's ``status``; every event of every task
-        along ``event`` (its wing, angle, kind, speed, frequency, tip deflection)."""
+        first onset's speed (``flutter_speed``, m/s; NaN: none in the speeds, not computed, or
+        not a task of the map), its frequency and tip deflection, and the task's ``status``;
+        every event of every task along ``event`` (its wing, angle, kind, speed, frequency, tip
+        deflection)."""
         xr = _xarray()
         wings, angles = self.wings, self.angles
         shape = (len(wings), angles.size)
         speed, freq, tip = (np.full(shape, np.nan) for _ in range(3))
-        status = np.empty(shape, dtype=object)
-        events = {k: [] for k in ("wing", "alpha", "kind", "speed", "frequency_hz", "tip_deflection", "uncertain")}
-        for i, w in enumerate(wings):
-            for j, a in enumerate(angles):
-                status[i, j] = self.status(w, a)
-                if status[i, j] != "done":
-                    continue
-                ds = self.result(w, a)
-                kinds = ds["event_kind"].values
-                for k in range(kinds.size):
-                    events["wing"].append(w)
-                    events["alpha"].append(float(a))
-                    events["kind"].append(str(kinds[k]))
-                    for name in ("speed", "frequency_hz", "tip_deflection", "uncertain"):
-                        events[name].append(ds[f"event_{name}"].values[k])
-                onsets = [k for k in range(kinds.size) if kinds[k] == "onset" and not ds["event_uncertain"].values[k]]
-                if onsets:
-                    first = min(onsets, key=lambda k: ds["event_speed"].values[k])
-                    speed[i, j] = ds["event_speed"].values[first]
-                    freq[i, j] = ds["event_frequency_hz"].values[first]
-                    tip[i, j] = ds["event_tip_deflection"].values[first]
+        status = self._status_grid()
+        names = ("speed", "frequency_hz", "tip_deflection", "uncertain")
+        events = {k: [] for k in ("wing", "alpha", "kind") + names}
+        for (i, w), (j, a) in ((iw, ja) for iw in enumerate(wings) for ja in enumerate(angles)):
+            if status[i, j] != "done":
+                continue
+            ds = self.result(w, a)
+            kinds = ds["event_kind"].values
+            for k in range(kinds.size):
+                events["wing"].append(w)
+                events["alpha"].append(float(a))
+                events["kind"].append(str(kinds[k]))
+                for name in names:
+                    events[name].append(ds[f"event_{name}"].values[k])
+            onsets = [k for k in range(kinds.size) if kinds[k] == "onset" and not ds["event_uncertain"].values[k]]
+            if onsets:
+                first = min(onsets, key=lambda k: ds["event_speed"].values[k])
+                speed[i, j] = ds["event_speed"].values[first]
+                freq[i, j] = ds["event_frequency_hz"].values[first]
+                tip[i, j] = ds["event_tip_deflection"].values[first]
         coords = {"wing": wings, "alpha": variable("alpha", angles, "deg", "root pitch")}
         data = {"flutter_speed": variable(("wing", "alpha"), speed, "m/s", "the first onset (not uncertain)"),
                 "flutter_frequency_hz": variable(("wing", "alpha"), freq, "Hz"),
                 "flutter_tip_deflection": variable(("wing", "alpha"), tip, "m"),
-                "status": variable(("wing", "alpha"), status.astype(str), "", "done, failed or missing"),
+                "status": variable(("wing", "alpha"), status, "", "done, failed, missing or none (not a task)"),
                 "event_wing": variable("event", np.array(events["wing"], dtype=str), ""),
                 "event_alpha": variable("event", np.array(events["alpha"], dtype=float), "deg"),
                 "event_kind": variable("event", np.array(events["kind"], dtype=str), ""),
@@ -185,40 +291,234 @@ class FlutterMap:
                 "event_frequency_hz": variable("event", np.array(events["frequency_hz"], dtype=float), "Hz"),
                 "event_tip_deflection": variable("event", np.array(events["tip_deflection"], dtype=float), "m"),
                 "event_uncertain": variable("event", np.array(events["uncertain"], dtype=np.int8), "1")}
-        meta = {k: v for k, v in self._meta.items() if k not in ("wings", "angles")}
-        return xr.Dataset(data, coords, attrs=attrs_of(kind="flutter_map", **meta))
+        return xr.Dataset(data, coords, attrs=attrs_of(kind=self.KIND, **self._settings()))
 
-    def summary(self) -> str:
+    def plot(self, wings=None, band_hz=None, axes=None):
+        """The flutter boundary: each event's speed against the root angle, and against the tip
+        deflection at the event (% of the semi-span), per wing; onsets filled, restabilisations
+        open; events within the reduced model's error estimate left out.
+
+        Parameters
+        ----------
+        wings : sequence of str or None
+            The wings to draw (default all).
+        band_hz : (float, float) or None
+            Only the events whose frequency is in ``[low, high]`` Hz.
+        axes : two matplotlib Axes or None
+            Where to draw (default a new figure).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        import matplotlib.pyplot as plt
+
+        if axes is None:
+            fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
         ds = self.to_xarray()
-        lines = [f"flutter map {self.store}: {len(self.wings)} wing(s) x {self.angles.size} angle(s)"]
+        spans = self._meta.get("semi_spans", {})
+        markers = "osD^v<>p*h"
+        for n, wing in enumerate(wings or self.wings):
+            pick = (ds["event_wing"].values == wing) & (ds["event_uncertain"].values == 0)
+            if band_hz is not None:
+                f = ds["event_frequency_hz"].values
+                pick &= (f >= band_hz[0]) & (f <= band_hz[1])
+            for kind, fill in (("onset", None), ("restabilisation", "none")):
+                sel = pick & (ds["event_kind"].values == kind)
+                if not sel.any():
+                    continue
+                kw = dict(marker=markers[n % len(markers)], ls="none", mfc=fill, label=f"{wing} {kind}")
+                speed = ds["event_speed"].values[sel]
+                axes[0].plot(speed, ds["event_alpha"].values[sel], **kw)
+                tip = ds["event_tip_deflection"].values[sel]
+                axes[1].plot(speed, 100 * tip / spans[wing] if wing in spans else tip, **kw)
+        axes[0].set_ylabel("root angle of attack (deg)")
+        axes[1].set_ylabel("tip deflection at the event (% span)" if spans else "tip deflection at the event (m)")
+        for ax in axes:
+            ax.set_xlabel("free-stream speed (m/s)")
+            ax.grid(True, alpha=0.3)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
+            else:
+                ax.text(0.5, 0.5, "no events", transform=ax.transAxes, ha="center")
+        axes[0].set_title("flutter boundary against root angle")
+        axes[1].set_title("against tip deflection")
+        axes[0].figure.tight_layout()
+        return axes[0].figure
+
+    def _describe(self, dataset) -> str:
+        onsets = [float(v) for v, k, u in zip(dataset["event_speed"].values, dataset["event_kind"].values,
+                                              dataset["event_uncertain"].values) if k == "onset" and not u]
+        return f"onset {min(onsets):.2f} m/s" if onsets else "no onset"
+
+
+class StaticMap(_AngleMap):
+    """A static map's store, read back (:func:`static_map`); tasks are (wing, root angle), each a
+    static sweep over the map's speeds."""
+
+    KIND = "static_map"
+
+    def to_xarray(self):
+        """The map as an ``xarray.Dataset`` with dims ``wing``, ``alpha``, ``velocity`` and
+        ``axis``: the tip displacement and rotation (CRV) of each equilibrium, its lift (meshed
+        half) and coupling iterations (NaN where a sweep stopped or a task is not done), the root
+        force and moment, and each task's ``status``."""
+        xr = _xarray()
+        wings, angles = self.wings, self.angles
+        given = self._meta["speeds"]
+        speeds = np.array(sorted({v for w in wings for v in (given[w] if isinstance(given, dict) else given)}),
+                          dtype=float)
+        shape = (len(wings), angles.size, speeds.size)
+        fields = {"tip_displacement": (3, "m"), "tip_rotation": (3, "rad"), "root_force": (3, "N"),
+                  "root_moment": (3, "N m"), "lift": (0, "N"), "iterations": (0, "1")}
+        out = {k: np.full(shape + ((n,) if n else ()), np.nan) for k, (n, _) in fields.items()}
+        status = self._status_grid()
+        for (i, w), (j, a) in ((iw, ja) for iw in enumerate(wings) for ja in enumerate(angles)):
+            if status[i, j] != "done":
+                continue
+            ds = self.result(w, a)
+            at = np.searchsorted(speeds, ds["velocity"].values)
+            values = {"tip_displacement": ds["tip_displacement"].values,
+                      "tip_rotation": ds["rotation"].values[:, -1, :], "root_force": ds["root_force"].values,
+                      "root_moment": ds["root_moment"].values, "lift": ds["lift"].values,
+                      "iterations": ds["iterations"].values}
+            for k, v in values.items():
+                out[k][i, j, at] = v
+        dims = ("wing", "alpha", "velocity")
+        data = {k: variable(dims + (("axis",) if n else ()), out[k], units) for k, (n, units) in fields.items()}
+        data["status"] = variable(("wing", "alpha"), status, "", "done, failed, missing or none (not a task)")
+        coords = {"wing": wings, "alpha": variable("alpha", angles, "deg", "root pitch"),
+                  "velocity": variable("velocity", speeds, "m/s"), "axis": ["x", "y", "z"]}
+        return xr.Dataset(data, coords, attrs=attrs_of(kind=self.KIND, **self._settings()))
+
+    def plot(self, ax=None):
+        """Tip vertical displacement against speed, one line per wing and root angle.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(7, 4.5))
+        ds = self.to_xarray()
         for w in self.wings:
-            for a in self.angles:
-                v = float(ds["flutter_speed"].sel(wing=w, alpha=a))
-                state = self.status(w, a)
-                text = f"onset {v:.2f} m/s" if np.isfinite(v) else ("no onset" if state == "done" else state)
-                lines.append(f"  {w:>12s}  {a:6g} deg  {text}")
-        return "\n".join(lines)
+            for a in self.angles_of(w):
+                z = ds["tip_displacement"].sel(wing=w, alpha=a, axis="z").values
+                ax.plot(ds["velocity"].values, z, "o-", ms=3, label=f"{w}, {a:g} deg")
+        ax.set_xlabel("free-stream speed (m/s)")
+        ax.set_ylabel("tip vertical displacement (m)")
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+        ax.figure.tight_layout()
+        return ax.figure
+
+    def _describe(self, dataset) -> str:
+        v, z = dataset["velocity"].values, dataset["tip_displacement"].values[:, 2]
+        text = f"{v.size} speed(s), tip z {z[-1]:.4f} m at {v[-1]:g} m/s"
+        return text + (f"; stopped: {dataset.attrs['stopped']}" if "stopped" in dataset.attrs else "")
 
 
-def _check_options(options: dict) -> None:
-    """``options`` of :func:`flutter_map`: keywords of ``flutter_sweep`` or LinearSettings
-    fields, checked before any work (a TypeError naming the unknown ones)."""
-    import dataclasses
-    import inspect
+class GustBatch(_Store):
+    """A gust batch's store, read back (:func:`gust_batch`); tasks are (wing, gust name)."""
 
-    from .flutter import flutter_sweep
-    from .settings import LinearSettings
+    KIND = "gust_batch"
 
-    known = set(inspect.signature(flutter_sweep).parameters) | {f.name for f in dataclasses.fields(LinearSettings)}
-    known -= {"wing", "velocities", "density", "alpha_deg", "options"}
-    unknown = sorted(set(options) - known)
-    if unknown:
-        raise TypeError(f"flutter_map() got unexpected keyword arguments {unknown}; it passes on the keywords "
-                        f"of flutter_sweep and the LinearSettings fields: {sorted(known)}")
+    def keys(self, wing: str) -> list:
+        return list(self._meta["gusts"])
+
+    @property
+    def gusts(self) -> list:
+        """The gusts' names."""
+        return list(self._meta["gusts"])
+
+    def to_xarray(self):
+        """The batch as an ``xarray.Dataset`` with dims ``wing`` and ``gust``: the extreme
+        changes from the first sample of the tip's vertical displacement (``tip_z_max``,
+        ``tip_z_min``, m), of the root bending moment about x (``root_Mx_max``, ``root_Mx_min``,
+        N m) and of the lift (``lift_max``, ``lift_min``, N), NaN where a run is not done, and each
+        run's ``status``; the gusts as given (``gust_repr``)."""
+        xr = _xarray()
+        wings, gusts = self.wings, self.gusts
+        shape = (len(wings), len(gusts))
+        names = ("tip_z", "root_Mx", "lift")
+        units = {"tip_z": "m", "root_Mx": "N m", "lift": "N"}
+        extremes = {f"{n}_{e}": np.full(shape, np.nan) for n in names for e in ("max", "min")}
+        status = np.array([[self.status(w, g) for g in gusts] for w in wings], dtype=str)
+        for (i, w), (j, g) in ((iw, jg) for iw in enumerate(wings) for jg in enumerate(gusts)):
+            if status[i, j] != "done":
+                continue
+            ds = self.result(w, g)
+            series = {"tip_z": ds["tip_displacement"].values[:, 2], "root_Mx": ds["root_moment"].values[:, 0],
+                      "lift": ds["lift"].values}
+            for n, x in series.items():
+                change = x - x[0]
+                extremes[f"{n}_max"][i, j], extremes[f"{n}_min"][i, j] = change.max(), change.min()
+        data = {k: variable(("wing", "gust"), v, units[k.rsplit("_", 1)[0]], "change from the first sample")
+                for k, v in extremes.items()}
+        data["status"] = variable(("wing", "gust"), status, "", "done, failed or missing")
+        data["gust_repr"] = variable("gust", np.array([self._meta["gusts"][g] for g in gusts], dtype=str), "")
+        return xr.Dataset(data, {"wing": wings, "gust": gusts},
+                          attrs=attrs_of(kind=self.KIND, **self._settings()))
+
+    def plot(self, ax=None):
+        """The tip's vertical displacement from its first sample against time, one line per wing
+        and gust.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(7, 4.5))
+        for w in self.wings:
+            for g in self.gusts:
+                if self.status(w, g) != "done":
+                    continue
+                ds = self.result(w, g)
+                z = ds["tip_displacement"].values[:, 2]
+                ax.plot(ds["time"].values, 1e3 * (z - z[0]), label=f"{w}, {g}")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("tip vertical displacement change (mm)")
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+        ax.figure.tight_layout()
+        return ax.figure
+
+    def _describe(self, dataset) -> str:
+        z = dataset["tip_displacement"].values[:, 2]
+        return f"tip z change {z.max() - z[0]:+.4f} / {z.min() - z[0]:+.4f} m"
+
+
+_KINDS = {cls.KIND: cls for cls in (FlutterMap, StaticMap, GustBatch)}
+
+
+def open_map(store):
+    """The map in ``store``, as its object: a :class:`FlutterMap`, :class:`StaticMap` or
+    :class:`GustBatch`.
+
+    Parameters
+    ----------
+    store : str or path-like
+        The map's folder.
+    """
+    path = pathlib.Path(store)
+    meta_path = path / _META
+    if not meta_path.is_file():
+        raise FileNotFoundError(f"{str(path)!r} is not a map's store (no {_META})")
+    kind = json.loads(meta_path.read_text()).get("kind", "flutter_map")
+    if kind not in _KINDS:
+        raise ValueError(f"{str(path)!r} holds a map of an unknown kind {kind!r}")
+    return _KINDS[kind](path)
 
 
 def _flutter_task(wing, alpha: float, speeds: np.ndarray, density: float, options: dict):
-    """One task on a worker: the sweep's dataset, or the error's text (the map goes on)."""
+    """One flutter task on a worker: the sweep's dataset, or the error's text (the map goes on)."""
     from .flutter import flutter_sweep
 
     try:
@@ -227,11 +527,41 @@ def _flutter_task(wing, alpha: float, speeds: np.ndarray, density: float, option
         return None, traceback.format_exc()
 
 
-def _write(store: pathlib.Path, wing: str, alpha: float, dataset, error) -> None:
+def _static_task(wing, alpha: float, speeds: np.ndarray, density: float, options: dict):
+    """One static task: the sweep's dataset; where an equilibrium fails, the speeds before it,
+    with the failure in the dataset's ``stopped`` attribute (the wing's own limit, kept as a
+    result); the error's text where none converged."""
+    from .results import sweep_dataset
+    from .static import AeroelasticConvergenceError, static_sweep
+
+    try:
+        return static_sweep(wing, speeds, alpha, density, **options).to_xarray(), None
+    except AeroelasticConvergenceError as err:
+        finished = getattr(err, "partial", None)
+        if not finished:
+            return None, traceback.format_exc()
+        ds = sweep_dataset(finished)
+        ds.attrs["stopped"] = f"{type(err).__name__}: {err}"
+        return ds, None
+    except Exception:
+        return None, traceback.format_exc()
+
+
+def _gust_task(wing, gust, velocity: float, density: float, alpha: float, duration: float, options: dict):
+    """One gust run: the time history's dataset, or the error's text."""
+    from .timedomain import gust_response
+
+    try:
+        return gust_response(wing, velocity, density, alpha, gust, duration, **options).to_xarray(), None
+    except Exception:
+        return None, traceback.format_exc()
+
+
+def _write(store: pathlib.Path, wing: str, key, dataset, error) -> None:
     """A task's result into the store by an atomic rename (a consistent store whenever it stops)."""
     folder = store / wing
     folder.mkdir(parents=True, exist_ok=True)
-    name = _task_name(alpha)
+    name = _task_name(key)
     if dataset is not None:
         partial = folder / f".{name}.partial.zarr"
         if partial.exists():
@@ -262,25 +592,114 @@ def _sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, previous)
 
 
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:      # not on Linux
+        return os.cpu_count() or 1
+
+
+@contextmanager
+def local_client(workers: int | None = None):
+    """Context manager: a ``dask.distributed.Client`` of a LocalCluster made for it (closed at
+    the end) of ``workers`` single-threaded worker processes (default one per core), each
+    splitting aerowarp's CPU kernels over its share of the cores (``AEROWARP_CPU_THREADS``), so
+    that workers x threads = cores. Several maps may share it (the main job does).
+
+    Parameters
+    ----------
+    workers : int or None
+        Worker processes.
+    """
+    from dask.distributed import Client, LocalCluster
+
+    n = workers or _cores()
+    if not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    env = {"AEROWARP_CPU_THREADS": str(max(1, _cores() // n))}
+    with LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True, dashboard_address=None,
+                      env=env) as cluster, Client(cluster) as client:
+        yield client
+
+
 @contextmanager
 def _executor(client, workers: int | None):
     """Where the map's tasks run: a Dask client (made for the map, and closed after it, where
-    ``client`` is None or an address), or "serial" for this process."""
+    ``client`` is None (:func:`local_client`) or an address), or "serial" for this process."""
     if isinstance(client, str) and client == "serial":
         yield "serial"
         return
-    from dask.distributed import Client, LocalCluster
-
     if client is None:
-        n = workers or os.cpu_count() or 1
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-                Client(cluster) as own:
+        with local_client(workers) as own:
             yield own
     elif isinstance(client, str):
+        from dask.distributed import Client
+
         with Client(client) as own:
             yield own
     else:
         yield client
+
+
+def _run(cls, store: pathlib.Path, meta: dict, tasks: list, client, workers, progress: bool):
+    """Run the map's ``tasks`` (``(wing, key, function, args)``; ``function(*args)`` gives
+    ``(dataset, error)``) that ``store`` lacks, writing each as it finishes; returns the map's
+    object (``cls``). A store of another map is refused; Ctrl-C or SIGTERM raise Interrupted with
+    the map so far."""
+    from tqdm import tqdm
+
+    meta = dict(json.loads(json.dumps(meta, default=repr, sort_keys=True)), kind=cls.KIND)
+    store.mkdir(parents=True, exist_ok=True)
+    meta_path = store / _META
+    if meta_path.exists():
+        theirs = json.loads(meta_path.read_text())
+        differs = [k for k in sorted(set(meta) | set(theirs)) if theirs.get(k, "flutter_map" if k == "kind" else None)
+                   != meta.get(k)]
+        if differs:
+            raise ValueError(f"store {str(store)!r} holds another map (its {', '.join(differs)} differ): "
+                             f"choose another store or remove it")
+    else:
+        partial = store / f".{_META}.partial"
+        partial.write_text(json.dumps(meta, indent=1, sort_keys=True))
+        os.replace(partial, meta_path)
+    done = cls(store)
+    todo = [t for t in tasks if done.status(t[0], t[1]) != "done"]
+    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=cls.KIND.replace("_", " "), unit="task",
+               disable=not progress)
+    computed = 0
+    try:
+        with _sigterm_as_interrupt(), _executor(client, workers) as runner:
+            if runner == "serial":
+                for wing, key, function, args in todo:
+                    _write(store, wing, key, *function(*args))
+                    computed += 1
+                    bar.update()
+            else:
+                from dask.distributed import as_completed
+
+                futures = {runner.submit(function, *args, pure=False,
+                                         key=f"{cls.KIND}-{wing}-{_task_name(key)}-{os.getpid()}"): (wing, key)
+                           for wing, key, function, args in todo}
+                try:
+                    for future in as_completed(futures):
+                        wing, key = futures[future]
+                        try:
+                            dataset, error = future.result()
+                        except Exception:           # the task could not run (its workers kept dying)
+                            dataset, error = None, traceback.format_exc()
+                        _write(store, wing, key, dataset, error)
+                        computed += 1
+                        bar.update()
+                finally:
+                    for future in futures:
+                        future.cancel()
+    except KeyboardInterrupt as err:
+        bar.close()
+        now = cls(store)
+        finished = sum(now.status(t[0], t[1]) != "missing" for t in todo)     # the store is what counts
+        raise Interrupted(f"after {finished} of {len(todo)} task(s)", cls(store, finished)) from err
+    bar.close()
+    return cls(store, computed)
 
 
 def flutter_map(wings, angles, speeds, density: float = 1.225, store="flutter_map.zarr", client=None,
@@ -292,10 +711,11 @@ def flutter_map(wings, angles, speeds, density: float = 1.225, store="flutter_ma
     ----------
     wings : WingModel or dict of str to WingModel
         The wing, or named wings (skins, variants); a name is a folder of the store.
-    angles : sequence of float
-        Root angles, deg.
-    speeds : sequence of float
-        Increasing speeds of each sweep, m/s (the coarse grid when ``refine``).
+    angles : sequence of float, or dict of str to sequence of float
+        Root angles, deg: the same for every wing, or each wing's (a dict keyed as ``wings``).
+    speeds : sequence of float, or dict of str to sequence of float
+        Increasing speeds of each sweep, m/s (the coarse grid when ``refine``): the same for
+        every wing, or each wing's.
     density : float
         Air density, kg/m^3.
     store : str or path-like
@@ -327,65 +747,136 @@ def flutter_map(wings, angles, speeds, density: float = 1.225, store="flutter_ma
         On Ctrl-C or SIGTERM, with the map so far (``partial``): every finished task is in the
         store.
     """
-    from tqdm import tqdm
+    from .flutter import flutter_sweep
+    from .settings import LinearSettings
 
-    _check_options(options)
+    _check_options(options, [flutter_sweep], [LinearSettings], ("wing", "velocities", "density", "alpha_deg"),
+                   "flutter_map")
     wings = _as_wings(wings)
-    angles = _grid(angles, "angles", increasing=False)
-    speeds = _grid(speeds, "speeds", increasing=True)
-    if not (np.isfinite(density) and density > 0):
-        raise ValueError(f"density must be positive (kg/m^3), got {density!r}")
+    per_wing = _per_wing(angles, wings, "angles", increasing=False)
+    speeds = _per_wing(speeds, wings, "speeds", increasing=True)
+    density = _check_density(density)
     store = check_writable(store)
     options = dict(options, refine=refine, deformed=deformed)
-    meta = {"wings": list(wings), "angles": angles.tolist(), "speeds": speeds.tolist(), "density": float(density),
-            "options": json.loads(json.dumps(options, default=repr, sort_keys=True))}
-    store.mkdir(parents=True, exist_ok=True)
-    meta_path = store / _META
-    if meta_path.exists():
-        theirs = json.loads(meta_path.read_text())
-        differs = [k for k in meta if theirs.get(k) != meta[k]]
-        if differs:
-            raise ValueError(f"store {str(store)!r} holds another map (its {', '.join(differs)} differ): "
-                             f"choose another store or remove it")
-    else:
-        partial = store / f".{_META}.partial"
-        partial.write_text(json.dumps(meta, indent=1, sort_keys=True))
-        os.replace(partial, meta_path)
-    done = FlutterMap(store)
-    todo = [(w, float(a)) for w in wings for a in angles if done.status(w, a) != "done"]
-    bar = tqdm(total=len(wings) * angles.size, initial=len(wings) * angles.size - len(todo), desc="flutter map",
-               unit="task", disable=not progress)
-    computed = 0
-    try:
-        with _sigterm_as_interrupt(), _executor(client, workers) as runner:
-            if runner == "serial":
-                for w, a in todo:
-                    _write(store, w, a, *_flutter_task(wings[w], a, speeds, density, options))
-                    computed += 1
-                    bar.update()
-            else:
-                from dask.distributed import as_completed
+    meta = {"wings": list(wings), "angles": {w: a.tolist() for w, a in per_wing.items()},
+            "speeds": {w: v.tolist() for w, v in speeds.items()}, "density": density, "options": options,
+            "semi_spans": _spans(wings)}
+    tasks = [(w, float(a), _flutter_task, (wings[w], float(a), speeds[w], density, options))
+             for w in wings for a in per_wing[w]]
+    return _run(FlutterMap, store, meta, tasks, client, workers, progress)
 
-                futures = {runner.submit(_flutter_task, wings[w], a, speeds, density, options,
-                                         key=f"flutter-{w}-{_task_name(a)}-{os.getpid()}", pure=False): (w, a)
-                           for w, a in todo}
-                try:
-                    for future in as_completed(futures):
-                        w, a = futures[future]
-                        try:
-                            dataset, error = future.result()
-                        except Exception:           # the worker died, or the task could not run
-                            dataset, error = None, traceback.format_exc()
-                        _write(store, w, a, dataset, error)
-                        computed += 1
-                        bar.update()
-                finally:
-                    for future in futures:
-                        future.cancel()
-    except KeyboardInterrupt as err:
-        bar.close()
-        now = FlutterMap(store)
-        finished = sum(now.status(w, a) != "missing" for w, a in todo)     # the store is what counts
-        raise Interrupted(f"after {finished} of {len(todo)} task(s)", FlutterMap(store, finished)) from err
-    bar.close()
-    return FlutterMap(store, computed)
+
+def static_map(wings, angles, speeds, density: float = 1.225, store="static_map.zarr", client=None,
+               progress: bool = True, workers: int | None = None, **options) -> StaticMap:
+    """Static sweeps over wings and root angles, one task each (the angle's continuation chain
+    in speed), into a resumable store.
+
+    A sweep whose equilibrium fails at some speed (static divergence, a coupled iteration that
+    does not converge) keeps the speeds before it, with the failure in its dataset's
+    ``stopped`` attribute.
+
+    Parameters
+    ----------
+    wings : WingModel or dict of str to WingModel
+        The wing, or named wings; a name is a folder of the store.
+    angles : sequence of float, or dict of str to sequence of float
+        Root angles, deg: the same for every wing, or each wing's.
+    speeds : sequence of float, or dict of str to sequence of float
+        Increasing speeds of each sweep, m/s: the same for every wing, or each wing's.
+    density : float
+        Air density, kg/m^3.
+    store, client, progress, workers
+        As :func:`flutter_map`.
+    **options
+        Other arguments of :func:`~stability.static_sweep` (``gravity``, ``device``, the
+        StaticSettings fields), the same for every task.
+
+    Returns
+    -------
+    StaticMap
+
+    Raises
+    ------
+    stability.exceptions.Interrupted
+        On Ctrl-C or SIGTERM, with the map so far.
+    """
+    from .settings import StaticSettings
+    from .static import static_sweep
+
+    _check_options(options, [static_sweep], [StaticSettings],
+                   ("wing", "speeds", "alpha_deg", "density", "progress", "label"), "static_map")
+    wings = _as_wings(wings)
+    per_wing = _per_wing(angles, wings, "angles", increasing=False)
+    speeds = _per_wing(speeds, wings, "speeds", increasing=True)
+    density = _check_density(density)
+    store = check_writable(store)
+    meta = {"wings": list(wings), "angles": {w: a.tolist() for w, a in per_wing.items()},
+            "speeds": {w: v.tolist() for w, v in speeds.items()}, "density": density, "options": options,
+            "semi_spans": _spans(wings)}
+    tasks = [(w, float(a), _static_task, (wings[w], float(a), speeds[w], density, options))
+             for w in wings for a in per_wing[w]]
+    return _run(StaticMap, store, meta, tasks, client, workers, progress)
+
+
+def gust_batch(wings, gusts: dict, velocity: float, density: float, alpha_deg: float, duration: float,
+               store="gust_batch.zarr", client=None, progress: bool = True, workers: int | None = None,
+               **options) -> GustBatch:
+    """Gust responses over wings and named gusts (a gust-length sweep, say), one task each, into
+    a resumable store.
+
+    Parameters
+    ----------
+    wings : WingModel or dict of str to WingModel
+        The wing, or named wings; a name is a folder of the store.
+    gusts : dict of str to aerowarp.Gust
+        The gusts by name (a name is a file of the store: letters, digits, '-', '_').
+    velocity : float
+        Free-stream speed, m/s.
+    density : float
+        Air density, kg/m^3.
+    alpha_deg : float
+        Root pitch, deg.
+    duration : float
+        Simulated time of each run, s.
+    store, client, progress, workers
+        As :func:`flutter_map`.
+    **options
+        Other arguments of :func:`~stability.gust_response` (``output_every``, ``device``,
+        ``controls``, the CouplingSettings fields, ...), the same for every run.
+
+    Returns
+    -------
+    GustBatch
+
+    Raises
+    ------
+    stability.exceptions.Interrupted
+        On Ctrl-C or SIGTERM, with the batch so far.
+    """
+    import aerowarp
+
+    from .settings import CouplingSettings
+    from .timedomain import gust_response
+
+    _check_options(options, [gust_response], [CouplingSettings],
+                   ("wing", "velocity", "density", "alpha_deg", "gust", "duration", "progress"), "gust_batch")
+    wings = _as_wings(wings)
+    if not isinstance(gusts, dict) or not gusts:
+        raise TypeError(f"gusts must be a non-empty dict of named gusts, got {type(gusts).__name__}")
+    for name, gust in gusts.items():
+        _check_name(name, "gusts")
+        if not isinstance(gust, aerowarp.Gust):
+            raise TypeError(f"gusts[{name!r}] must be an aerowarp.Gust, got {type(gust).__name__}")
+    for name, value in (("velocity", velocity), ("duration", duration)):
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be positive, got {value!r}")
+    if not np.isfinite(alpha_deg):
+        raise ValueError(f"alpha_deg must be finite, got {alpha_deg!r}")
+    density = _check_density(density)
+    store = check_writable(store)
+    meta = {"wings": list(wings), "gusts": {g: repr(gust) for g, gust in gusts.items()}, "velocity": float(velocity),
+            "density": density, "alpha_deg": float(alpha_deg), "duration": float(duration), "options": options}
+    options = dict(options, progress=False)
+    tasks = [(w, g, _gust_task, (wings[w], gust, float(velocity), density, float(alpha_deg), float(duration),
+                                 options)) for w in wings for g, gust in gusts.items()]
+    return _run(GustBatch, store, meta, tasks, client, workers, progress)

@@ -156,8 +156,8 @@ def save(result, path) -> pathlib.Path:
 
 def load(path):
     """A saved result (:func:`save`, ``result.save``) as the ``xarray.Dataset`` its
-    ``to_xarray()`` gave, read into memory; a flutter map's store as its map
-    (``stability.maps.FlutterMap.to_xarray``).
+    ``to_xarray()`` gave, read into memory; a map's store (``flutter_map``, ``static_map``,
+    ``gust_batch``) as its map (``stability.open_map(path).to_xarray()``).
 
     Parameters
     ----------
@@ -168,10 +168,10 @@ def load(path):
     path, suffix = _format(path)
     if not path.exists():
         raise FileNotFoundError(f"no saved result at {str(path)!r}")
-    if (path / "map.json").is_file():            # a flutter map's store
-        from .maps import FlutterMap
+    if (path / "map.json").is_file():            # a map's store
+        from .maps import open_map
 
-        return FlutterMap(path).to_xarray()
+        return open_map(path).to_xarray()
     if suffix == ".nc":
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             data = ds.load()

@@ -553,6 +553,12 @@ def static_sweep(wing, speeds, alpha_deg: float | None = None, density: float = 
     -------
     StaticSweep
         A list of StaticEquilibrium, one per speed (``to_xarray()``, ``save(path)``).
+
+    Raises
+    ------
+    AeroelasticConvergenceError
+        Where a speed's equilibrium fails; its ``partial`` holds the StaticSweep of the speeds
+        before it.
     """
     from tqdm import tqdm
 
@@ -561,7 +567,11 @@ def static_sweep(wing, speeds, alpha_deg: float | None = None, density: float = 
     out, eq, cache = StaticSweep(), None, aerowarp.SteadyCache(warm_start=True)
     bar = tqdm(list(speeds), desc=label or model.wing.name, unit="speed", disable=not progress, leave=False)
     for v in bar:
-        eq = solve_equilibrium(model, model.condition(v, density, gravity), settings, eq, cache)
+        try:
+            eq = solve_equilibrium(model, model.condition(v, density, gravity), settings, eq, cache)
+        except AeroelasticConvergenceError as err:
+            err.partial = out           # the speeds before it, for a caller that keeps them
+            raise
         out.append(eq)
         bar.set_postfix_str(f"{v:g} m/s: tip z {eq.tip_displacement[2]:.4f} m, {eq.iterations} its")
     return out

@@ -1,4 +1,4 @@
-"""flutter_sweep(refine=True): events bisected from a coarse grid against uniform fine sweeps."""
+"""flutter_sweep(refine=True): events bracketed from a coarse grid against uniform fine sweeps."""
 
 import numpy as np
 import pytest
@@ -30,7 +30,7 @@ def _check_refined(res, tol):
 
 
 def test_refined_onset_of_the_undeformed_pazy_matches_fine_sweeps():
-    """The rescaled (undeformed) Pazy at 0 deg: the onset bisected from a 4 m/s grid to 0.05 m/s
+    """The rescaled (undeformed) Pazy at 0 deg: the onset refined from a 4 m/s grid to 0.05 m/s
     against uniform 0.25 and 0.1 m/s sweeps over the same range (the same base model: the
     rescaled model is linearised at the median speed, and the range's ends and median are the
     same), within 0.1 m/s; the same mode (by its shape's label) goes unstable."""
@@ -43,13 +43,15 @@ def test_refined_onset_of_the_undeformed_pazy_matches_fine_sweeps():
     np.testing.assert_array_equal(res.velocities[~res.refined], coarse)
     assert [e.kind for e in res.onsets] == ["onset"]
     onset = res.onsets[0]
-    assert res.settings["refinement"]["added"] == 7      # 4 m/s / 2^7 = 0.031 m/s
+    # measured: 2 models (the two speeds either side of the interpolated crossing, one round);
+    # bisection from 4 m/s to 0.05 m/s needs 7
+    assert res.settings["refinement"]["added"] <= 4
     for step in (0.25, 0.1):
         fine = stability.flutter_sweep(wing, np.arange(span[0], span[1] + 1e-9, step), **kw)
         ref = _match(fine.onsets, "onset", onset.speed)
         assert abs(onset.speed - ref.speed) < 0.1
         # measured: refined 61.0946 m/s; 0.25 m/s sweep 61.0940 (0.0006 off), 0.1 m/s sweep
-        # 61.0946 (2.5e-5 off); 17 speeds (10 + 7) against 145 and 361; the 4 m/s grid alone
+        # 61.0946 (2.5e-5 off); 12 speeds (10 + 2) against 145 and 361; the 4 m/s grid alone
         # 60.96 m/s (0.13 off)
         assert abs(onset.frequency_hz - ref.frequency_hz) < 0.01      # measured: 37.0846 Hz, 1.3e-4 off
         assert res.mode_types[onset.mode] == fine.mode_types[ref.mode]
@@ -65,7 +67,7 @@ def test_refined_onset_of_the_undeformed_pazy_matches_fine_sweeps():
 
 def test_refined_events_of_the_deformed_pazy_at_5_deg_match_a_fine_sweep():
     """The deformed Pazy at 5 deg on a small lattice (4 x 16 panels): onset and restabilisation
-    bisected from a 4 m/s grid (each midpoint's equilibrium continued from the speed below it)
+    refined from a 4 m/s grid (each added speed's equilibrium continued from the speed below it)
     against uniform 0.25 m/s sweeps over 2 m/s around each, within 0.1 m/s. On this lattice
     the events sit at about 37.2 and 49.2 m/s (on the default 16 x 60 lattice 42-43 and
     49-50 m/s); the coarse grid alone puts the restabilisation at 47.7 m/s."""
@@ -74,15 +76,16 @@ def test_refined_events_of_the_deformed_pazy_at_5_deg_match_a_fine_sweep():
     res = stability.flutter_sweep(wing, np.arange(30.0, 58.0 + 1e-9, 4.0), refine=True, **kw)
     _check_refined(res, 0.05)
     assert [e.kind for e in res.onsets] == ["onset", "restabilisation"]
-    # measured: 8 coarse speeds + 14 bisected (7 per event) = 22 linear models, against 113 for a
-    # uniform 0.25 m/s sweep over 30-58 m/s (18 for the two 2 m/s windows below)
-    assert res.velocities.size == 22
+    # measured: 8 coarse speeds + 11 refined (5 for the onset, 6 for the restabilisation) = 19
+    # linear models (bisection: 8 + 14 = 22), against 113 for a uniform 0.25 m/s sweep over
+    # 30-58 m/s (18 for the two 2 m/s windows below)
+    assert res.velocities.size <= 20
     for e in res.onsets:
         centre = 0.25 * round(e.speed / 0.25)
         fine = stability.flutter_sweep(wing, np.arange(centre - 1.0, centre + 1.0 + 1e-9, 0.25), **kw)
         ref = _match(fine.onsets, e.kind, e.speed)
         assert abs(e.speed - ref.speed) < 0.1
-        # measured: onset 37.2445 against 37.2391 m/s (0.005 off), restabilisation 49.1888
+        # measured: onset 37.2437 against 37.2392 m/s (0.005 off), restabilisation 49.1889
         # against 49.1812 m/s (0.008 off)
         assert abs(e.frequency_hz - ref.frequency_hz) < 0.05      # measured: within 0.0035 Hz
         assert abs(e.tip_deflection - ref.tip_deflection) < 1e-3  # measured: within 5e-5 m

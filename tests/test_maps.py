@@ -1,15 +1,23 @@
-"""Flutter maps (stability.flutter_map): tasks per wing and angle into a store that keeps each
-finished task, a rerun that computes only what is missing, failures recorded, and the same
-results on a Dask LocalCluster as in one process."""
+"""Maps (stability.flutter_map, static_map, gust_batch): tasks per wing and angle (or gust) into a
+store that keeps each finished task, a rerun that computes only what is missing, failures
+recorded, and the same results on a Dask LocalCluster as in one process, also when one of its
+workers is killed mid-map."""
 
 from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
 
 import numpy as np
 import pytest
 
 xr = pytest.importorskip("xarray")
 
+import aerowarp  # noqa: E402
 import stability  # noqa: E402
+import stability.static  # noqa: E402
 import stability.flutter  # noqa: E402
 import stability.maps  # noqa: E402
 from stability.exceptions import Interrupted  # noqa: E402
@@ -110,3 +118,111 @@ def test_bad_maps_are_refused(wing, tmp_path):
         stability.flutter_map([wing], ANGLES, SPEEDS, store=tmp_path / "a.zarr", client="serial")
     with pytest.raises(ValueError, match=r"'\.nc'\) or Zarr"):
         stability.flutter_map(wing, ANGLES, SPEEDS, store=tmp_path / "a.txt", client="serial")
+
+
+def test_each_wing_may_have_its_own_angles(wing, serial_map, tmp_path):
+    store = tmp_path / "own_angles.zarr"
+    result = stability.flutter_map({"first": wing, "second": wing}, {"first": [0.0], "second": [1.0]}, SPEEDS,
+                                   store=store, client="serial", **OPTIONS)
+    assert result.computed == 2 and result.complete
+    assert list(result.angles) == [0.0, 1.0] and list(result.angles_of("second")) == [1.0]
+    ds = stability.load(store)
+    assert ds["status"].values.tolist() == [["done", "none"], ["none", "done"]]
+    assert np.isnan(float(ds["flutter_speed"].sel(wing="first", alpha=1.0)))
+    for name, alpha in (("first", 0.0), ("second", 1.0)):
+        xr.testing.assert_identical(result.result(name, alpha), serial_map.result(wing.name, alpha))
+    with pytest.raises(ValueError, match=r"one entry per wing \(extra \['third'\]"):
+        stability.flutter_map({"first": wing}, {"first": [0.0], "third": [1.0]}, SPEEDS, store=tmp_path / "b.zarr",
+                              client="serial", **OPTIONS)
+
+
+STATIC_SPEEDS = [20.0, 30.0, 40.0]
+
+
+def test_a_static_map_holds_each_angles_sweep(wing, tmp_path, monkeypatch):
+    store = tmp_path / "static.zarr"
+    result = stability.static_map(wing, [2.0, 4.0], STATIC_SPEEDS, store=store, client="serial", progress=False)
+    assert result.computed == 2 and result.complete and isinstance(stability.open_map(store), stability.StaticMap)
+    ds = stability.load(store)
+    assert ds.attrs["kind"] == "static_map" and dict(ds["tip_displacement"].sizes) == {
+        "wing": 1, "alpha": 2, "velocity": 3, "axis": 3}
+    for alpha in (2.0, 4.0):
+        direct = stability.static_sweep(wing, STATIC_SPEEDS, alpha)
+        xr.testing.assert_identical(result.result(wing.name, alpha), direct.to_xarray())
+        tips = ds["tip_displacement"].sel(wing=wing.name, alpha=alpha, axis="z").values
+        assert np.array_equal(tips, [eq.tip_displacement[2] for eq in direct])
+    # the wing bends up more at the larger angle and speed
+    z = ds["tip_displacement"].sel(wing=wing.name, axis="z").values
+    assert np.all(np.diff(z, axis=1) > 0) and np.all(z[1] > z[0])
+
+    solve = stability.static.solve_equilibrium
+
+    def diverges_at_40(model, condition, *args):
+        if condition.velocity >= 40.0:
+            raise stability.AeroelasticConvergenceError("coupled iteration diverges at 40 m/s (a test's failure)")
+        return solve(model, condition, *args)
+
+    monkeypatch.setattr(stability.static, "solve_equilibrium", diverges_at_40)
+    stopped = stability.static_map(wing, [2.0], STATIC_SPEEDS, store=tmp_path / "stopped.zarr", client="serial",
+                                   progress=False)
+    kept = stopped.result(wing.name, 2.0)
+    assert stopped.complete and list(kept["velocity"].values) == [20.0, 30.0]    # the speeds before it
+    assert "diverges at 40 m/s" in kept.attrs["stopped"]
+    assert np.isnan(float(stability.load(stopped.store)["tip_displacement"].sel(velocity=40.0, axis="z")[0, 0]))
+    assert "stopped" in stopped.summary()
+
+
+def test_a_gust_batch_holds_each_run_and_its_peaks(tmp_path):
+    wing = stability.cases.pazy(n_chord=4, n_span=15, wake_length_chords=2.0)
+    gusts = {f"L{n}": aerowarp.OneMinusCosineGust(length=n * 0.1, amplitude=0.3, x0=-0.05) for n in (2, 4)}
+    store = tmp_path / "gusts.zarr"
+    result = stability.gust_batch(wing, gusts, 30.0, 1.225, 5.0, 0.01, store=store, client="serial", progress=False)
+    assert result.computed == 2 and result.complete and result.gusts == ["L2", "L4"]
+    ds = stability.load(store)
+    assert ds.attrs["kind"] == "gust_batch" and dict(ds["tip_z_max"].sizes) == {"wing": 1, "gust": 2}
+    for name, gust in gusts.items():
+        direct = stability.gust_response(wing, 30.0, 1.225, 5.0, gust, 0.01)
+        xr.testing.assert_identical(result.result(wing.name, name), direct.to_xarray())
+        rise = direct.tip_displacement[:, 2] - direct.tip_displacement[0, 2]
+        assert float(ds["tip_z_max"].sel(gust=name)[0]) == rise.max() > 0
+    again = stability.gust_batch(wing, gusts, 30.0, 1.225, 5.0, 0.01, store=store, client="serial", progress=False)
+    assert again.computed == 0
+    with pytest.raises(ValueError, match="holds another map .*velocity"):
+        stability.gust_batch(wing, gusts, 31.0, 1.225, 5.0, 0.01, store=store, client="serial", progress=False)
+    with pytest.raises(TypeError, match=r"gusts\['bad'\] must be an aerowarp.Gust"):
+        stability.gust_batch(wing, {"bad": 3.0}, 30.0, 1.225, 5.0, 0.01, store=tmp_path / "x.zarr", client="serial")
+    with pytest.raises(TypeError, match="gust_batch\\(\\) got unexpected keyword arguments \\['bogus'\\]"):
+        stability.gust_batch(wing, gusts, 30.0, 1.225, 5.0, 0.01, store=tmp_path / "x.zarr", bogus=1)
+
+
+@pytest.mark.slow
+def test_a_map_survives_a_killed_worker(wing, serial_map, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    angles = [0.0, 1.0, 0.5, 1.5]
+    store = tmp_path / "killed.zarr"
+    killed = []
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+
+        def kill_a_busy_worker():
+            """SIGKILL the process of a worker running a task, once the first result is stored."""
+            deadline = time.monotonic() + 300
+            while time.monotonic() < deadline and not any(store.glob("*/*.zarr")):
+                time.sleep(0.05)
+            while time.monotonic() < deadline:
+                busy = [address for address, keys in client.processing().items() if keys]
+                if busy:
+                    pid = client.run(os.getpid, workers=busy[:1])[busy[0]]
+                    os.kill(pid, signal.SIGKILL)
+                    killed.append(pid)
+                    return
+                time.sleep(0.05)
+
+        killer = threading.Thread(target=kill_a_busy_worker, daemon=True)
+        killer.start()
+        result = stability.flutter_map(wing, angles, SPEEDS, store=store, client=client, **OPTIONS)
+        killer.join()
+    assert killed, "no worker was killed: the map finished first"
+    assert result.complete and not result.errors
+    for alpha in ANGLES:      # the serial map's angles, computed again here: the same, bit for bit
+        xr.testing.assert_identical(result.result(wing.name, alpha), serial_map.result(wing.name, alpha))

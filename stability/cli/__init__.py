@@ -1,7 +1,8 @@
 """Command line: ``aerowarp pazy`` runs the Pazy wing analysis on the built-in model;
 ``aerowarp static`` one static aeroelastic equilibrium; ``aerowarp flutter`` one wing's flutter
-sweep; ``aerowarp gust`` one gust response. The code here only parses arguments, calls the
-library and reports; every computation lives in the library."""
+sweep; ``aerowarp gust`` one gust response; ``aerowarp plot STORE`` draws a map's store again
+(a flutter map's boundary, a static map's curves, a gust batch's histories). The code here only
+parses arguments, calls the library and reports; every computation lives in the library."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ import aerowarp
 
 from ..exceptions import Interrupted
 from ._args import Parser, UsageError, add_condition_arguments, check_out, count, fraction, positive
-from .commands import add_gust_arguments, run_flutter, run_gust_cli, run_static
+from .commands import add_gust_arguments, run_flutter, run_gust_cli, run_plot, run_static
 from .pazy import run_pazy
 
 __all__ = ["main"]
@@ -38,7 +39,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=Path("aerowarp-out"), help="output folder for plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--quick", action="store_true",
-                   help="flutter study at 1, 3, 5, 7 deg in 4 m/s steps (minutes instead of tens)")
+                   help="flutter study at 1, 3, 5, 7 deg only (into pazy_quick.zarr)")
+    p.add_argument("--workers", type=count, default=None,
+                   help="worker processes of the local Dask cluster (default one per core)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the maps on this Dask scheduler (tcp://host:8786) instead of a local cluster")
     s = sub.add_parser("static", help="static aeroelastic equilibrium of one wing")
     add_condition_arguments(s, n_chord=16, n_span=60)
     f = sub.add_parser("flutter", help="flutter sweep of one wing (linearised, Krylov-reduced UVLM)")
@@ -54,14 +59,20 @@ def main(argv: list[str] | None = None) -> int:
     f.add_argument("--no-progress", action="store_true", help="no progress bar")
     g = sub.add_parser("gust", help="nonlinear gust response of one wing")
     add_gust_arguments(g)
+    m = sub.add_parser("plot", help="plot a map's store again (flutter map, static map, gust batch)")
+    m.add_argument("store", type=Path, help="the map's folder, e.g. aerowarp-out/pazy.zarr")
+    m.add_argument("--out", type=Path, default=None, help="output folder (default: the store's folder)")
     args = parser.parse_args(argv)
     command = sub.choices[args.command]
     if args.verbose:
         logging.basicConfig(level=logging.INFO)
+    if args.command == "plot" and args.out is None:
+        args.out = args.store.parent
     check_out(command, args.out)
-    run = {"pazy": lambda: run_pazy(args.out, progress=not args.no_progress, quick=args.quick),
+    run = {"pazy": lambda: run_pazy(args.out, progress=not args.no_progress, quick=args.quick,
+                                    workers=args.workers, client=args.scheduler),
            "static": lambda: run_static(args), "flutter": lambda: run_flutter(args),
-           "gust": lambda: run_gust_cli(args)}[args.command]
+           "gust": lambda: run_gust_cli(args), "plot": lambda: run_plot(args)}[args.command]
     warnings.formatwarning = lambda message, category, *_: f"{command.prog}: {category.__name__}: {message}\n"
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None

@@ -26,12 +26,15 @@ def write_note(path, text: str | None) -> None:
         path.unlink()
 
 
-def print_table(title: str, header: list[str], rows: list[list], out=sys.stdout) -> None:
-    widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) for i, h in enumerate(header)]
+def print_table(title: str, header: list[str], rows: list[list], out=None) -> None:
+    out = out or sys.stdout
+    widths = [max([len(str(h))] + [len(str(r[i])) for r in rows]) for i, h in enumerate(header)]
     print(f"\n{title}", file=out)
     print("  ".join(str(h).rjust(w) for h, w in zip(header, widths)), file=out)
     for r in rows:
         print("  ".join(str(c).rjust(w) for c, w in zip(r, widths)), file=out)
+    if not rows:
+        print("  (none)", file=out)
 
 
 def summary_rows(hist) -> list[list[str]]:

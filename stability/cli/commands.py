@@ -1,4 +1,4 @@
-"""The one-wing commands: ``aerowarp static``, ``aerowarp flutter``, ``aerowarp gust``."""
+"""The one-wing commands (``aerowarp static``, ``aerowarp flutter``, ``aerowarp gust``) and ``aerowarp plot``."""
 
 from __future__ import annotations
 
@@ -209,3 +209,20 @@ def _write_gust(hist: TimeHistory, args, note: str | None = None) -> None:
     plt.close(fig)
     data = hist.save(args.out / "gust_response.nc")
     print(f"data: {path.resolve()}, {data.name} (stability.load); plot: {png.resolve()}" + (f" ({note})" if note else ""))
+
+
+def run_plot(args) -> None:
+    """``aerowarp plot STORE``: the map's summary on the terminal and its plot,
+    ``<store name>.png`` in ``--out``."""
+    from ..maps import open_map
+
+    try:
+        result = open_map(args.store)
+    except (FileNotFoundError, ValueError) as err:
+        raise UsageError(f"argument store: {err}") from None
+    print(result.summary())
+    fig = result.plot()
+    path = args.out / f"{args.store.name.rsplit('.', 1)[0]}.png"
+    fig.savefig(path, dpi=120)
+    pyplot().close(fig)
+    print(f"plot: {path.resolve()}")

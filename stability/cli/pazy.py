@@ -14,8 +14,8 @@ import structures as st
 
 from .. import _reference
 from ..cases import pazy
-from ..flutter import flutter_sweep, plot_root_locus, plot_vg
-from ..static import static_sweep
+from ..flutter import FlutterResult, plot_root_locus, plot_vg
+from ..maps import flutter_map, local_client, static_map
 from ..structural import bending_test, deformed_modes, pazy_torsion_rod_length, torsion_test
 from ..timedomain import TimeHistory, gust_response
 from ._output import pyplot, print_gust_summary, print_table
@@ -158,17 +158,20 @@ def pazy_deformed_modes(out_dir: Path, n_load: int = 21) -> dict:
 STATIC_SPEEDS = [10.0, 20.0, 30.0, 40.0, 50.0, 55.0, 60.0, 70.0]
 
 
-def pazy_static(out_dir: Path, progress: bool = True) -> dict:
-    """Tip deflection against speed at 5 and 7 deg for both skins, beside the published curves."""
+def pazy_static(out_dir: Path, progress: bool = True, client=None, workers: int | None = None) -> dict:
+    """Tip deflection against speed at 5 and 7 deg for both skins (a static map into
+    ``out_dir/pazy_static.zarr``), beside the published curves."""
     refs = _reference.table("pazy_static_aeroelastic_5deg")
     cols = [f"w_tip_m_at_{int(v)}ms" for v in STATIC_SPEEDS]
-    results = {}
-    for skin in (True, False):
-        for alpha in (5.0, 7.0):
-            wing = pazy(skin=skin)
-            eqs = static_sweep(wing, STATIC_SPEEDS, alpha, progress=progress,
-                               label=f"static, skin {'on' if skin else 'off'}, {alpha:g} deg")
-            results[(skin, alpha)] = np.array([e.tip_displacement[2] for e in eqs])
+    wings = {"skin_on": pazy(skin=True), "skin_off": pazy(skin=False)}
+    smap = static_map(wings, [7.0, 5.0], STATIC_SPEEDS, 1.225, store=out_dir / "pazy_static.zarr", client=client,
+                      workers=workers, progress=progress)
+    ds = smap.to_xarray()
+    results = {(skin, alpha): ds["tip_displacement"].sel(wing=f"skin_{'on' if skin else 'off'}", alpha=alpha,
+                                                         axis="z").values
+               for skin in (True, False) for alpha in (5.0, 7.0)}
+    for (w, a), text in smap.errors.items():
+        print(f"static sweep {w}, {a:g} deg failed: {text.strip().splitlines()[-1]}")
     rows = []
     for skin in (True, False):
         tag = "on" if skin else "off"
@@ -200,46 +203,83 @@ def pazy_static(out_dir: Path, progress: bool = True) -> dict:
 
 
 FLUTTER_ANGLES = [0.25, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
+#: The flutter study's speeds, m/s (a coarse grid; each event refined to 0.05 m/s); the wing with
+#: the trailing-edge mass goes unstable near 88 m/s, and its sweep goes on to 100 m/s.
+FLUTTER_SPEEDS = (20.0, 80.0)
+TE_MASS_SPEEDS = (20.0, 100.0)
+#: The study compares the bending-torsion branch; events of other modes are listed apart.
+BENDING_TORSION_HZ = (0.0, 60.0)
 
 
-def pazy_flutter(out_dir: Path, angles=FLUTTER_ANGLES, speed_step: float = 2.0, progress: bool = True) -> dict:
-    """Straight-wing flutter (skin on, off, with the trailing-edge mass), then the deformed-wing
-    onset and restabilisation speeds over the root angle (skin on and off), tables, a CSV and plots."""
+def pazy_flutter_wings() -> dict:
+    """The flutter study's wings by their names in the store (M = 16, N = 30)."""
+    return {"skin_on": pazy(skin=True, n_span=30), "skin_off": pazy(skin=False, n_span=30),
+            "skin_on_te_mass": pazy(skin=True, tip_mass=True, n_span=30)}
+
+
+def pazy_flutter(out_dir: Path, angles=FLUTTER_ANGLES, speed_step: float = 4.0, progress: bool = True,
+                 client=None, workers: int | None = None, store: Path | None = None):
+    """The flutter study as one map (``stability.flutter_map``) into ``out_dir/pazy.zarr``:
+    each skin at 0 deg (no load at zero incidence: the undeformed wing) and deformed at
+    ``angles``, the skin-on wing with the trailing-edge mass at 0 deg; a coarse grid of
+    ``speed_step`` over FLUTTER_SPEEDS (TE_MASS_SPEEDS for the wing with the mass), each event
+    refined to 0.05 m/s. Resumable: a rerun
+    computes only what the store lacks. Then the tables, CSV and plots from the store
+    (:func:`report_pazy_flutter`). Returns the FlutterMap."""
+    wings = pazy_flutter_wings()
+    # the longest chains (the largest angles) first, so that the workers finish together
+    deformed = sorted({0.0, *map(float, angles)}, reverse=True)
+    per_wing = {"skin_on": deformed, "skin_off": deformed, "skin_on_te_mass": [0.0]}
+    speeds = {name: np.arange(lo, hi + 1e-9, speed_step) for name, (lo, hi) in
+              (("skin_on", FLUTTER_SPEEDS), ("skin_off", FLUTTER_SPEEDS), ("skin_on_te_mass", TE_MASS_SPEEDS))}
+    store = store or out_dir / "pazy.zarr"
+    result = flutter_map(wings, per_wing, speeds, 1.225, store=store, client=client, workers=workers,
+                         progress=progress, n_modes=16)
+    report_pazy_flutter(result, out_dir)
+    return result
+
+
+def report_pazy_flutter(result, out_dir: Path) -> None:
+    """Tables (against SHARPy), ``pazy_flutter_events.csv`` and the plots of the main job's
+    flutter map, read from its store: the boundary, the V-g plot of the straight wing and of the
+    skin-on wing at 5 deg, its root locus."""
     import csv
 
     plt = pyplot()
-    rows = []
     ref = _reference.table("pazy_flutter_straight")
-    for skin, tip_mass in ((True, False), (False, False), (True, True)):
-        wing = pazy(skin=skin, tip_mass=tip_mass, n_span=30)
-        res = flutter_sweep(wing, np.arange(20.0, 100.5, 0.5), alpha_deg=0.0, deformed=False, n_modes=16)
-        tag = f"skin {'on' if skin else 'off'}{', TE mass' if tip_mass else ''}"
-        sharpy = next((r for r in ref if r["skin"] == ("on" if skin else "off")
-                       and r["te_mass"] == ("yes" if tip_mass else "no")), None)
-        rows.append([tag, f"{res.flutter_speed:.2f}" if res.flutter_speed else "none",
+    rows = []
+    for name, skin, te_mass in (("skin_on", "on", "no"), ("skin_off", "off", "no"), ("skin_on_te_mass", "on", "yes")):
+        if result.status(name, 0.0) != "done":
+            rows.append([name, result.status(name, 0.0), "-", "-", "-"])
+            continue
+        res = FlutterResult.from_xarray(result.result(name, 0.0))
+        sharpy = next((r for r in ref if r["skin"] == skin and r["te_mass"] == te_mass), None)
+        rows.append([f"skin {skin}{', TE mass' if te_mass == 'yes' else ''}",
+                     f"{res.flutter_speed:.2f}" if res.flutter_speed else "none",
                      f"{res.flutter_frequency_hz:.2f}" if res.flutter_frequency_hz else "-",
                      sharpy["flutter_speed_m_s"] if sharpy else "-", sharpy["flutter_frequency_Hz"] if sharpy else "-"])
-        if skin and not tip_mass:
+        if name == "skin_on":
             axes = plot_vg(res, max_frequency_hz=120.0)
-            axes[0].set_title("Pazy straight wing, skin on (undeformed, 0 deg)")
+            axes[0].set_title("Pazy straight wing, skin on (0 deg: undeformed)")
             axes[0].figure.savefig(out_dir / "pazy_vg_straight.png", dpi=120)
             plt.close(axes[0].figure)
-    print_table("Pazy straight (undeformed) wing flutter, M=16 N=30, 10-chord wake, 16 modes",
-                 ["case", "onset m/s", "freq Hz", "SHARPy m/s", "SHARPy Hz"], rows)
+    print_table("Pazy straight wing flutter (0 deg), M=16 N=30, 10-chord wake, 16 modes",
+                ["case", "onset m/s", "freq Hz", "SHARPy m/s", "SHARPy Hz"], rows)
 
-    speeds = np.arange(20.0, 80.0 + 1e-9, speed_step)
+    span = st.pazy_beam().nodes[-1, 1]
     events, others = [], []
-    results = {}
-    for skin in (True, False):
-        wing = pazy(skin=skin, n_span=30)
-        for alpha in angles:
-            res = flutter_sweep(wing, speeds, alpha_deg=alpha, deformed=True, n_modes=16, progress=progress)
-            results[(skin, alpha)] = res
+    for name in ("skin_on", "skin_off"):
+        for alpha in sorted(a for a in result.angles_of(name) if a > 0):
+            if result.status(name, alpha) != "done":
+                print(f"skin {name[5:]}, {alpha:g} deg: {result.status(name, alpha)}")
+                continue
+            res = FlutterResult.from_xarray(result.result(name, alpha))
             for e in res.onsets:
                 # the study's comparison is of the bending-torsion branch (below 60 Hz); every
                 # other event the model finds is listed apart, with its depth and certainty
-                (events if e.frequency_hz < 60.0 else others).append((skin, alpha, e, res))
-            if skin and alpha == 5.0:
+                band = BENDING_TORSION_HZ[0] <= e.frequency_hz <= BENDING_TORSION_HZ[1]
+                (events if band else others).append((name[5:], alpha, e, res))
+            if name == "skin_on" and alpha == 5.0:
                 axes = plot_vg(res, max_frequency_hz=120.0)
                 axes[0].set_title("Pazy wing, skin on, 5 deg, deformed")
                 axes[0].figure.savefig(out_dir / "pazy_vg_5deg.png", dpi=120)
@@ -248,12 +288,11 @@ def pazy_flutter(out_dir: Path, angles=FLUTTER_ANGLES, speed_step: float = 2.0, 
                 ax.set_title("Pazy wing, skin on, 5 deg: root locus")
                 ax.figure.savefig(out_dir / "pazy_root_locus_5deg.png", dpi=120)
                 plt.close(ax.figure)
-    span = st.pazy_beam().nodes[-1, 1]
-    table = [[f"skin {'on' if s else 'off'}", f"{a:g}", e.kind + (" (uncertain)" if e.uncertain else ""),
+    table = [[f"skin {s}", f"{a:g}", e.kind + (" (uncertain)" if e.uncertain else ""),
               f"{e.speed:.2f}", f"{e.frequency_hz:.2f}", f"{e.tip_deflection:.4f}",
               f"{100 * e.tip_deflection / span:.1f}"] for s, a, e, _ in events]
     print_table("Pazy deformed-wing flutter events (bending-torsion modes below 60 Hz)",
-                 ["skin", "alpha", "event", "speed m/s", "freq Hz", "tip z m", "tip % span"], table)
+                ["skin", "alpha", "event", "speed m/s", "freq Hz", "tip z m", "tip % span"], table)
     if others:
         def depth(e, res):
             """The mode's lowest damping ratio over the sweep, and its error estimate there."""
@@ -265,7 +304,7 @@ def pazy_flutter(out_dir: Path, angles=FLUTTER_ANGLES, speed_step: float = 2.0, 
         print_table("Other events of the same sweeps (modes above 60 Hz; 'uncertain': within the "
                     "reduced model's error estimate)",
                     ["skin", "alpha", "event", "speed m/s", "freq Hz", "lowest damping", "its error"],
-                    [[f"skin {'on' if s else 'off'}", f"{a:g}", e.kind + (" (uncertain)" if e.uncertain else ""),
+                    [[f"skin {s}", f"{a:g}", e.kind + (" (uncertain)" if e.uncertain else ""),
                       f"{e.speed:.2f}", f"{e.frequency_hz:.2f}", *depth(e, res)] for s, a, e, res in others])
     print("SHARPy (AePW3), skin on, 5 deg: onset at 43.0 m/s, 33.5 Hz")
     with open(out_dir / "pazy_flutter_events.csv", "w", newline="") as fh:
@@ -274,31 +313,22 @@ def pazy_flutter(out_dir: Path, angles=FLUTTER_ANGLES, speed_step: float = 2.0, 
                          "tip_deflection_pct_span", "uncertain"])
         writer.writerows([[r[0].split()[1], r[1], e.kind, r[3], r[4], r[5], r[6], int(e.uncertain)]
                           for r, (_, _, e, _) in zip(table, events)])
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
-    for skin, marker in ((True, "o"), (False, "s")):
-        for kind, fill in (("onset", None), ("restabilisation", "none")):
-            sel = [(a, e) for s, a, e, _ in events if s == skin and e.kind == kind and not e.uncertain]
-            if not sel:
-                continue
-            a_, e_ = zip(*sel)
-            kw = dict(marker=marker, ls="none", mfc=fill, label=f"skin {'on' if skin else 'off'} {kind}")
-            axes[0].plot([e.speed for e in e_], a_, **kw)
-            axes[1].plot([e.speed for e in e_], [100 * e.tip_deflection / span for e in e_], **kw)
-    axes[0].set_ylabel("root angle of attack (deg)")
-    axes[1].set_ylabel("tip deflection at the event (% span)")
-    for ax in axes:
-        ax.set_xlabel("free-stream speed (m/s)")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-    axes[0].set_title("Pazy flutter boundary against root angle")
-    axes[1].set_title("against tip deflection")
-    fig.tight_layout()
+    fig = result.plot(wings=["skin_on", "skin_off"], band_hz=BENDING_TORSION_HZ)
+    fig.axes[0].set_title("Pazy flutter boundary against root angle (modes below 60 Hz)")
     fig.savefig(out_dir / "pazy_flutter_boundary.png", dpi=120)
     plt.close(fig)
-    return results
+    print(f"flutter map: {result.store.resolve()} ({result.computed} task(s) computed; "
+          f"plot it again with: aerowarp plot {result.store})")
 
 
-def run_pazy(out_dir: Path, progress: bool = True, quick: bool = False) -> None:
+def run_pazy(out_dir: Path, progress: bool = True, quick: bool = False, workers: int | None = None,
+             client=None) -> None:
+    """The main job: the beam-only checks in this process, then the static curves and the
+    flutter study as maps on one Dask cluster (``client``; default a LocalCluster of
+    ``workers`` processes, one per core), then the gust response. ``quick``: the flutter study
+    at 1, 3, 5, 7 deg into ``pazy_quick.zarr``."""
+    from contextlib import nullcontext
+
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     print("aerowarp: Pazy wing analysis (built-in equivalent-beam model, Riso & Cesnik 2020 data)")
@@ -306,13 +336,15 @@ def run_pazy(out_dir: Path, progress: bool = True, quick: bool = False) -> None:
     pazy_bending(out_dir)
     pazy_torsion(out_dir)
     pazy_deformed_modes(out_dir)
-    pazy_static(out_dir, progress=progress)
-    if quick:
-        pazy_flutter(out_dir, angles=[1.0, 3.0, 5.0, 7.0], speed_step=4.0, progress=progress)
-    else:
-        pazy_flutter(out_dir, progress=progress)
+    with (nullcontext(client) if client is not None else local_client(workers)) as runner:
+        pazy_static(out_dir, progress=progress, client=runner)
+        if quick:
+            pazy_flutter(out_dir, angles=[1.0, 3.0, 5.0, 7.0], progress=progress, client=runner,
+                         store=out_dir / "pazy_quick.zarr")
+        else:
+            pazy_flutter(out_dir, progress=progress, client=runner)
     pazy_gust(out_dir, progress=progress)
-    print(f"\nplots written to {out_dir.resolve()}  ({time.perf_counter() - t0:.1f} s)")
+    print(f"\nplots and data written to {out_dir.resolve()}  ({time.perf_counter() - t0:.1f} s)")
 
 
 def pazy_gust(out_dir, progress: bool = True, n_chord: int = 8, n_span: int = 30,
