@@ -726,9 +726,9 @@ def flutter_map(wings, angles, speeds, density: float = 1.225, store="flutter_ma
         one per core); "serial", this process.
     refine : bool
         Onsets by bisection (``flutter_sweep(refine=True)``).
-    deformed : bool
+    deformed : bool or dict of str to bool
         About each speed's static equilibrium (the angle's continuation chain), or the
-        undeformed wing.
+        undeformed wing (linearised once and rescaled): for every wing, or each wing's.
     progress : bool
         A progress bar over the tasks.
     workers : int or None
@@ -755,13 +755,21 @@ def flutter_map(wings, angles, speeds, density: float = 1.225, store="flutter_ma
     wings = _as_wings(wings)
     per_wing = _per_wing(angles, wings, "angles", increasing=False)
     speeds = _per_wing(speeds, wings, "speeds", increasing=True)
+    if isinstance(deformed, dict):
+        if set(deformed) != set(wings):
+            raise ValueError(f"deformed: a dict needs one entry per wing (extra {sorted(set(deformed) - set(wings))}, "
+                             f"missing {sorted(set(wings) - set(deformed))})")
+        deformed = {w: bool(deformed[w]) for w in wings}
+    else:
+        deformed = dict.fromkeys(wings, bool(deformed))
     density = _check_density(density)
     store = check_writable(store)
-    options = dict(options, refine=refine, deformed=deformed)
+    options = dict(options, refine=refine)
     meta = {"wings": list(wings), "angles": {w: a.tolist() for w, a in per_wing.items()},
-            "speeds": {w: v.tolist() for w, v in speeds.items()}, "density": density, "options": options,
-            "semi_spans": _spans(wings)}
-    tasks = [(w, float(a), _flutter_task, (wings[w], float(a), speeds[w], density, options))
+            "speeds": {w: v.tolist() for w, v in speeds.items()}, "density": density, "deformed": deformed,
+            "options": options, "semi_spans": _spans(wings)}
+    tasks = [(w, float(a), _flutter_task, (wings[w], float(a), speeds[w], density,
+                                           dict(options, deformed=deformed[w])))
              for w in wings for a in per_wing[w]]
     return _run(FlutterMap, store, meta, tasks, client, workers, progress)
 

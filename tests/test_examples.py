@@ -117,21 +117,24 @@ def test_command_line_plot_and_the_main_jobs_flutter_report(tmp_path, capsys):
 
     small = stability.cases.pazy(n_chord=4, n_span=16)
     heavy = stability.cases.pazy(n_chord=4, n_span=16, tip_mass=True)
-    wings = {"skin_on": small, "skin_off": stability.cases.pazy(skin=False, n_chord=4, n_span=16),
-             "skin_on_te_mass": heavy}
+    wings = {"skin_on": small, "straight_skin_on": small,
+             "straight_skin_off": stability.cases.pazy(skin=False, n_chord=4, n_span=16),
+             "straight_skin_on_te_mass": heavy}
     store = tmp_path / "pazy.zarr"
-    result = stability.flutter_map(wings, {"skin_on": [5.0, 0.0], "skin_off": [0.0], "skin_on_te_mass": [0.0]},
-                                   np.arange(50.0, 71.0, 4.0), store=store, client="serial", deformed=False,
-                                   n_modes=6, progress=False)
+    angles = {"skin_on": [5.0], "straight_skin_on": [0.0], "straight_skin_off": [0.0],
+              "straight_skin_on_te_mass": [0.0]}
+    result = stability.flutter_map(wings, angles, np.arange(50.0, 71.0, 4.0), store=store, client="serial",
+                                   deformed={"skin_on": True, "straight_skin_on": False, "straight_skin_off": False,
+                                             "straight_skin_on_te_mass": False}, n_modes=6, progress=False)
     report_pazy_flutter(result, tmp_path)
     text = capsys.readouterr().out
-    assert "Pazy straight wing flutter (0 deg)" in text and "aerowarp plot" in text
+    assert "Pazy straight (undeformed) wing flutter" in text and "aerowarp plot" in text
     for name in ("pazy_vg_straight.png", "pazy_vg_5deg.png", "pazy_root_locus_5deg.png", "pazy_flutter_boundary.png"):
         assert (tmp_path / name).stat().st_size > 10_000
     assert (tmp_path / "pazy_flutter_events.csv").read_text().startswith("skin,alpha_deg,kind")
     assert cli_main(["plot", str(store), "--out", str(tmp_path / "again")]) == 0
     text = capsys.readouterr().out
-    assert "flutter map" in text and "skin_on_te_mass" in text
+    assert "flutter map" in text and "straight_skin_on_te_mass" in text
     assert (tmp_path / "again" / "pazy.png").stat().st_size > 10_000
     with pytest.raises(SystemExit):
         cli_main(["plot", str(tmp_path / "none.zarr")])

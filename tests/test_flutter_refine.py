@@ -68,7 +68,7 @@ def test_refined_onset_of_the_undeformed_pazy_matches_fine_sweeps():
 def test_refined_events_of_the_deformed_pazy_at_5_deg_match_a_fine_sweep():
     """The deformed Pazy at 5 deg on a small lattice (4 x 16 panels): onset and restabilisation
     refined from a 4 m/s grid (each added speed's equilibrium continued from the speed below it)
-    against uniform 0.25 m/s sweeps over 2 m/s around each, within 0.1 m/s. On this lattice
+    against uniform 0.1 m/s sweeps over 1 m/s around each, within 0.1 m/s. On this lattice
     the events sit at about 37.2 and 49.2 m/s (on the default 16 x 60 lattice 42-43 and
     49-50 m/s); the coarse grid alone puts the restabilisation at 47.7 m/s."""
     wing = stability.cases.pazy(n_chord=4, n_span=16)
@@ -78,17 +78,17 @@ def test_refined_events_of_the_deformed_pazy_at_5_deg_match_a_fine_sweep():
     assert [e.kind for e in res.onsets] == ["onset", "restabilisation"]
     # measured: 8 coarse speeds + 11 refined (5 for the onset, 6 for the restabilisation) = 19
     # linear models (bisection: 8 + 14 = 22), against 113 for a uniform 0.25 m/s sweep over
-    # 30-58 m/s (18 for the two 2 m/s windows below)
+    # 30-58 m/s (22 for the two 1 m/s windows at 0.1 m/s below)
     assert res.velocities.size <= 20
     for e in res.onsets:
-        centre = 0.25 * round(e.speed / 0.25)
-        fine = stability.flutter_sweep(wing, np.arange(centre - 1.0, centre + 1.0 + 1e-9, 0.25), **kw)
+        centre = 0.1 * round(e.speed / 0.1)
+        fine = stability.flutter_sweep(wing, np.arange(centre - 0.5, centre + 0.5 + 1e-9, 0.1), **kw)
         ref = _match(fine.onsets, e.kind, e.speed)
         assert abs(e.speed - ref.speed) < 0.1
-        # measured: onset 37.2437 against 37.2392 m/s (0.005 off), restabilisation 49.1889
-        # against 49.1812 m/s (0.008 off)
-        assert abs(e.frequency_hz - ref.frequency_hz) < 0.05      # measured: within 0.0035 Hz
-        assert abs(e.tip_deflection - ref.tip_deflection) < 1e-3  # measured: within 5e-5 m
+        # measured: onset 37.2437 against 37.2545 m/s (0.011 off), restabilisation 49.1889
+        # against 49.1904 m/s (0.0015 off)
+        assert abs(e.frequency_hz - ref.frequency_hz) < 0.05      # measured: within 0.0066 Hz
+        assert abs(e.tip_deflection - ref.tip_deflection) < 1e-3  # measured: within 5.3e-5 m
         # the same mode by its shape there (the labels of mode_types are those of each sweep's
         # first speed, and this mode changes type on the way: T1 at 30 m/s, at the
         # restabilisation 0.38 bending, 0.34 torsion, 0.27 in-plane)

@@ -203,38 +203,44 @@ def pazy_static(out_dir: Path, progress: bool = True, client=None, workers: int 
 
 
 FLUTTER_ANGLES = [0.25, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
-#: The flutter study's speeds, m/s (a coarse grid; each event refined to 0.05 m/s); the wing with
-#: the trailing-edge mass goes unstable near 88 m/s, and its sweep goes on to 100 m/s.
+#: The flutter study's speeds, m/s (a coarse grid; each event refined to 0.05 m/s): the deformed
+#: wings' and the straight wings' (the one with the trailing-edge mass goes unstable near 88 m/s).
 FLUTTER_SPEEDS = (20.0, 80.0)
-TE_MASS_SPEEDS = (20.0, 100.0)
+STRAIGHT_SPEEDS = (20.0, 100.0)
 #: The study compares the bending-torsion branch; events of other modes are listed apart.
 BENDING_TORSION_HZ = (0.0, 60.0)
+#: The straight (undeformed) cases: their names in the store, skin and trailing-edge mass.
+STRAIGHT_CASES = (("straight_skin_on", "on", "no"), ("straight_skin_off", "off", "no"),
+                  ("straight_skin_on_te_mass", "on", "yes"))
 
 
 def pazy_flutter_wings() -> dict:
-    """The flutter study's wings by their names in the store (M = 16, N = 30)."""
-    return {"skin_on": pazy(skin=True, n_span=30), "skin_off": pazy(skin=False, n_span=30),
-            "skin_on_te_mass": pazy(skin=True, tip_mass=True, n_span=30)}
+    """The flutter study's wings by their names in the store (M = 16, N = 30): the two skins
+    deformed, and the straight cases."""
+    wings = {"skin_on": pazy(skin=True, n_span=30), "skin_off": pazy(skin=False, n_span=30)}
+    for name, skin, te_mass in STRAIGHT_CASES:
+        wings[name] = pazy(skin=skin == "on", tip_mass=te_mass == "yes", n_span=30)
+    return wings
 
 
 def pazy_flutter(out_dir: Path, angles=FLUTTER_ANGLES, speed_step: float = 4.0, progress: bool = True,
                  client=None, workers: int | None = None, store: Path | None = None):
     """The flutter study as one map (``stability.flutter_map``) into ``out_dir/pazy.zarr``:
-    each skin at 0 deg (no load at zero incidence: the undeformed wing) and deformed at
-    ``angles``, the skin-on wing with the trailing-edge mass at 0 deg; a coarse grid of
-    ``speed_step`` over FLUTTER_SPEEDS (TE_MASS_SPEEDS for the wing with the mass), each event
-    refined to 0.05 m/s. Resumable: a rerun
-    computes only what the store lacks. Then the tables, CSV and plots from the store
-    (:func:`report_pazy_flutter`). Returns the FlutterMap."""
+    both skins deformed at ``angles`` over FLUTTER_SPEEDS, and the straight (undeformed) cases
+    (both skins, and the skin-on wing with the trailing-edge mass) at 0 deg over
+    STRAIGHT_SPEEDS; a coarse grid of ``speed_step``, each event refined to 0.05 m/s.
+    Resumable: a rerun computes only what the store lacks. Then the tables, CSV and plots from
+    the store (:func:`report_pazy_flutter`). Returns the FlutterMap."""
     wings = pazy_flutter_wings()
     # the longest chains (the largest angles) first, so that the workers finish together
-    deformed = sorted({0.0, *map(float, angles)}, reverse=True)
-    per_wing = {"skin_on": deformed, "skin_off": deformed, "skin_on_te_mass": [0.0]}
+    deformed = sorted(map(float, angles), reverse=True)
+    per_wing = {name: ([0.0] if name.startswith("straight") else deformed) for name in wings}
     speeds = {name: np.arange(lo, hi + 1e-9, speed_step) for name, (lo, hi) in
-              (("skin_on", FLUTTER_SPEEDS), ("skin_off", FLUTTER_SPEEDS), ("skin_on_te_mass", TE_MASS_SPEEDS))}
+              ((name, STRAIGHT_SPEEDS if name.startswith("straight") else FLUTTER_SPEEDS) for name in wings)}
     store = store or out_dir / "pazy.zarr"
     result = flutter_map(wings, per_wing, speeds, 1.225, store=store, client=client, workers=workers,
-                         progress=progress, n_modes=16)
+                         deformed={name: not name.startswith("straight") for name in wings}, progress=progress,
+                         n_modes=16)
     report_pazy_flutter(result, out_dir)
     return result
 
@@ -248,9 +254,9 @@ def report_pazy_flutter(result, out_dir: Path) -> None:
     plt = pyplot()
     ref = _reference.table("pazy_flutter_straight")
     rows = []
-    for name, skin, te_mass in (("skin_on", "on", "no"), ("skin_off", "off", "no"), ("skin_on_te_mass", "on", "yes")):
+    for name, skin, te_mass in STRAIGHT_CASES:
         if result.status(name, 0.0) != "done":
-            rows.append([name, result.status(name, 0.0), "-", "-", "-"])
+            rows.append([name, result.status(name, 0.0), "-", "-", "-"])       # failed, missing, none
             continue
         res = FlutterResult.from_xarray(result.result(name, 0.0))
         sharpy = next((r for r in ref if r["skin"] == skin and r["te_mass"] == te_mass), None)
@@ -258,18 +264,19 @@ def report_pazy_flutter(result, out_dir: Path) -> None:
                      f"{res.flutter_speed:.2f}" if res.flutter_speed else "none",
                      f"{res.flutter_frequency_hz:.2f}" if res.flutter_frequency_hz else "-",
                      sharpy["flutter_speed_m_s"] if sharpy else "-", sharpy["flutter_frequency_Hz"] if sharpy else "-"])
-        if name == "skin_on":
+        if name == "straight_skin_on":
             axes = plot_vg(res, max_frequency_hz=120.0)
-            axes[0].set_title("Pazy straight wing, skin on (0 deg: undeformed)")
+            axes[0].set_title("Pazy straight wing, skin on (undeformed, 0 deg)")
             axes[0].figure.savefig(out_dir / "pazy_vg_straight.png", dpi=120)
             plt.close(axes[0].figure)
-    print_table("Pazy straight wing flutter (0 deg), M=16 N=30, 10-chord wake, 16 modes",
+    print_table("Pazy straight (undeformed) wing flutter, M=16 N=30, 10-chord wake, 16 modes",
                 ["case", "onset m/s", "freq Hz", "SHARPy m/s", "SHARPy Hz"], rows)
 
     span = st.pazy_beam().nodes[-1, 1]
     events, others = [], []
-    for name in ("skin_on", "skin_off"):
-        for alpha in sorted(a for a in result.angles_of(name) if a > 0):
+    deformed = [name for name in ("skin_on", "skin_off") if name in result.wings]
+    for name in deformed:
+        for alpha in sorted(result.angles_of(name)):
             if result.status(name, alpha) != "done":
                 print(f"skin {name[5:]}, {alpha:g} deg: {result.status(name, alpha)}")
                 continue
@@ -313,7 +320,7 @@ def report_pazy_flutter(result, out_dir: Path) -> None:
                          "tip_deflection_pct_span", "uncertain"])
         writer.writerows([[r[0].split()[1], r[1], e.kind, r[3], r[4], r[5], r[6], int(e.uncertain)]
                           for r, (_, _, e, _) in zip(table, events)])
-    fig = result.plot(wings=["skin_on", "skin_off"], band_hz=BENDING_TORSION_HZ)
+    fig = result.plot(wings=deformed, band_hz=BENDING_TORSION_HZ)
     fig.axes[0].set_title("Pazy flutter boundary against root angle (modes below 60 Hz)")
     fig.savefig(out_dir / "pazy_flutter_boundary.png", dpi=120)
     plt.close(fig)

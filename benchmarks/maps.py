@@ -1,0 +1,110 @@
+"""Benchmark of the parameter maps (``stability.flutter_map``): the cost of the store and of Dask,
+and the speed-up over local workers.
+
+Targets (the results-and-maps issue): the store's and Dask's overhead on a 20-task map at most
+5 % of its compute time; the map's speed-up from 1 to N local workers at least 0.7 N on a
+16-core machine (report what this machine gives); the whole main job (``aerowarp pazy``) in at
+most 5 minutes on two cores (timed by ``--main-job``, which runs it).
+
+The map: 20 root angles of the deformed Pazy wing (skin on, 4 x 16 panels, 6 modes), each a
+flutter sweep over 40-56 m/s in 4 m/s steps, refined to 0.05 m/s. Timed:
+
+1. the 20 sweeps in a plain loop (``flutter_sweep`` and ``to_xarray``): the compute time;
+2. ``flutter_map(client="serial")``: the same in one process, each result written to the store;
+3. ``flutter_map`` on a LocalCluster of 1 worker (the cluster started before the clock, as a
+   long-lived cluster is), and of 2, 4, ... workers up to the cores, each worker splitting the
+   Warp CPU kernels over its share of the cores.
+
+Run: ``python benchmarks/maps.py`` (add ``--main-job`` to time ``aerowarp pazy`` as well).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import stability
+from stability.maps import local_client
+
+ANGLES = np.round(np.linspace(0.25, 5.0, 20), 4)
+SPEEDS = np.arange(40.0, 56.0 + 1e-9, 4.0)
+OPTIONS = dict(deformed=True, n_modes=6, progress=False)
+
+
+def _wing():
+    return stability.cases.pazy(skin=True, n_chord=4, n_span=16)
+
+
+def _plain_loop() -> float:
+    wing = _wing()
+    t = time.perf_counter()
+    for a in ANGLES:
+        stability.flutter_sweep(wing, SPEEDS, alpha_deg=float(a), refine=True, **OPTIONS).to_xarray()
+    return time.perf_counter() - t
+
+
+def _map(folder: Path, client) -> float:
+    store = folder / f"map_{time.monotonic_ns()}.zarr"
+    t = time.perf_counter()
+    result = stability.flutter_map(_wing(), ANGLES, SPEEDS, store=store, client=client, progress=False, **OPTIONS)
+    elapsed = time.perf_counter() - t
+    assert result.complete and result.computed == ANGLES.size, result.errors
+    shutil.rmtree(store)
+    return elapsed
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--main-job", action="store_true", help="time `aerowarp pazy` too (minutes)")
+    args = parser.parse_args(argv)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    print(f"machine: {platform.node()} ({platform.processor() or platform.machine()}), {cores} cores, "
+          f"python {platform.python_version()}")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        plain = _plain_loop()
+        serial = _map(folder, "serial")
+        times = {}
+        n = 1
+        while n <= cores:
+            with local_client(n) as client:
+                client.run(lambda: stability.flutter_sweep)       # workers up and the package imported
+                times[n] = _map(folder, client)
+            n *= 2
+        if cores not in times:
+            with local_client(cores) as client:
+                client.run(lambda: stability.flutter_sweep)
+                times[cores] = _map(folder, client)
+    print(f"\n| 20-task flutter map ({ANGLES.size} angles, {SPEEDS.size} coarse speeds each) | seconds | "
+          f"against the plain loop |")
+    print("|---|---|---|")
+    print(f"| plain loop (compute) | {plain:.2f} | 1.000 |")
+    print(f"| map, one process (store) | {serial:.2f} | {serial / plain:.3f} |")
+    for n, t in times.items():
+        print(f"| map, LocalCluster of {n} worker(s) | {t:.2f} | {t / plain:.3f} |")
+    print(f"| overhead of store and Dask, 1 worker (target at most 5 %) | | {100 * (times[1] / plain - 1):+.1f} % |")
+    print("\n| workers | seconds | speed-up over 1 worker | per worker (target 0.7 on 16 cores) |")
+    print("|---|---|---|---|")
+    for n, t in times.items():
+        print(f"| {n} | {t:.2f} | {times[1] / t:.2f} | {times[1] / t / n:.2f} |")
+    if args.main_job:
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            command = "import sys; from stability.cli import main; sys.exit(main(sys.argv[1:]))"
+            subprocess.run([sys.executable, "-c", command, "pazy", "--no-progress", "--out", tmp], check=True,
+                           stdout=subprocess.DEVNULL)
+            main_job = time.perf_counter() - t
+        print(f"\n| main job (`aerowarp pazy`, full study) | {main_job / 60:.1f} min | target at most 5 min on 2 cores |")
+
+
+if __name__ == "__main__":
+    main()
