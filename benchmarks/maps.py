@@ -37,7 +37,7 @@ from stability.maps import local_client
 
 ANGLES = np.round(np.linspace(0.25, 5.0, 20), 4)
 SPEEDS = np.arange(40.0, 56.0 + 1e-9, 4.0)
-OPTIONS = dict(deformed=True, n_modes=6, progress=False)
+OPTIONS = dict(deformed=True, n_modes=6)
 
 
 def _wing():
@@ -48,7 +48,7 @@ def _plain_loop() -> float:
     wing = _wing()
     t = time.perf_counter()
     for a in ANGLES:
-        stability.flutter_sweep(wing, SPEEDS, alpha_deg=float(a), refine=True, **OPTIONS).to_xarray()
+        stability.flutter_sweep(wing, SPEEDS, alpha_deg=float(a), refine=True, progress=False, **OPTIONS).to_xarray()
     return time.perf_counter() - t
 
 
@@ -65,25 +65,23 @@ def _map(folder: Path, client) -> float:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--main-job", action="store_true", help="time `aerowarp pazy` too (minutes)")
+    parser.add_argument("--workers", type=int, nargs="+", default=None,
+                        help="local workers to time (default 1, 2, 4, ... up to the cores)")
     args = parser.parse_args(argv)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     print(f"machine: {platform.node()} ({platform.processor() or platform.machine()}), {cores} cores, "
           f"python {platform.python_version()}")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
+        stability.flutter_sweep(_wing(), SPEEDS[:2], alpha_deg=1.0, n_modes=6)     # Warp and CasADi loaded
         plain = _plain_loop()
         serial = _map(folder, "serial")
+        counts = args.workers or sorted({2 ** k for k in range(int(np.log2(cores)) + 1)} | {cores})
         times = {}
-        n = 1
-        while n <= cores:
+        for n in sorted(set([1, *counts])):
             with local_client(n) as client:
                 client.run(lambda: stability.flutter_sweep)       # workers up and the package imported
                 times[n] = _map(folder, client)
-            n *= 2
-        if cores not in times:
-            with local_client(cores) as client:
-                client.run(lambda: stability.flutter_sweep)
-                times[cores] = _map(folder, client)
     print(f"\n| 20-task flutter map ({ANGLES.size} angles, {SPEEDS.size} coarse speeds each) | seconds | "
           f"against the plain loop |")
     print("|---|---|---|")
