@@ -289,6 +289,10 @@ def _structure(gaf: GAF, n_tracked: int):
     return np.sqrt(np.maximum(w2.real[order], 0.0)), vec[:, order]
 
 
+#: Newton steps of a root at one k before every root of the state form is computed instead.
+NEWTON_STEPS = 12
+
+
 def _continued_roots(gaf: GAF, velocities, density: float, n_tracked: int, tol: float, max_iter: int,
                      matrices, name: str):
     """The roots of each mode over the speeds, continued from the natural frequencies and
@@ -308,31 +312,66 @@ def _continued_roots(gaf: GAF, velocities, density: float, n_tracked: int, tol: 
     vectors = np.empty((velocities.size, n, n_tracked), dtype=complex)
     ks = np.empty((velocities.size, n_tracked))
     eye = np.eye(n)
+    k_floor = 1e-3 * hi          # the tolerance's floor: a root that turns real converges at k = 0
 
-    def solve(k, v, q, refs, vrefs):
-        c_a, k_a = matrices(k, v, q)
-        A = np.zeros((n_tracked, 2 * n, 2 * n), dtype=complex)
+    def eig_pick(_, C1, K0, refs, vrefs):
+        """Every root of the state form; each mode's the nearest to its reference (the shapes'
+        correlation breaking ties, a root in the lower half plane penalised)."""
+        m = refs.size
+        A = np.zeros((m, 2 * n, 2 * n), dtype=complex)
         A[:, :n, n:] = eye
-        A[:, n:, :n] = -inv_m @ (K[None] + k_a)
-        A[:, n:, n:] = -inv_m @ (C[None] + c_a)
+        A[:, n:, :n] = -inv_m @ K0
+        A[:, n:, n:] = -inv_m @ C1
         lam, vec = np.linalg.eig(A)
-        # each mode's root: the nearest to its reference, the shapes' correlation breaking ties
         shape = vec[:, :n, :]
         mac = np.abs(np.einsum("tn,tnm->tm", vrefs.conj().T, shape)) ** 2 / np.maximum(
             np.sum(np.abs(shape) ** 2, axis=1) * np.sum(np.abs(vrefs) ** 2, axis=0)[:, None], 1e-300)
         scale = np.maximum(np.abs(refs), 1e-9)[:, None]
         cost = np.abs(lam - refs[:, None]) / scale - 0.1 * mac + 10.0 * (lam.imag < -1e-9 * scale)
         pick = np.argmin(cost, axis=1)
-        t = np.arange(n_tracked)
+        t = np.arange(m)
         return lam[t, pick], shape[t, :, pick].T
+
+    def solve(k, v, q, refs, vrefs, full: bool = False):
+        """Each mode's root of ``M p^2 + (C + C_a(k)) p + K + K_a(k)`` near ``refs``: Newton's
+        iteration for the nonlinear eigenproblem (``x <- T(p)^-1 T'(p) x``, ``p <- p - x.x /
+        x.y``) from the reference root and shape; where it does not settle near the reference
+        (or with ``full``), every root of the state form and the nearest one."""
+        c_a, k_a = matrices(k, v, q)
+        C1, K0 = C[None] + c_a, K[None] + k_a
+        if full:
+            return eig_pick(None, C1, K0, refs, vrefs)
+        p, x = refs.astype(complex).copy(), vrefs.T.astype(complex).copy()[:, :, None]     # (m, n, 1)
+        x /= np.linalg.norm(x, axis=1, keepdims=True)
+        ok = np.zeros(refs.size, dtype=bool)
+        for _ in range(NEWTON_STEPS):
+            T = M[None] * (p ** 2)[:, None, None] + C1 * p[:, None, None] + K0
+            dT = 2 * M[None] * p[:, None, None] + C1
+            try:
+                y = np.linalg.solve(T, dT @ x)
+            except np.linalg.LinAlgError:       # p is a root to machine precision
+                ok[:] = True
+                break
+            step = (np.sum(np.conj(x) * x, axis=(1, 2)) / np.sum(np.conj(x) * y, axis=(1, 2)))
+            p = p - step
+            x = y / np.linalg.norm(y, axis=1, keepdims=True)
+            ok = np.abs(step) <= 1e-12 * np.abs(p)
+            if np.all(ok):
+                break
+        far = np.abs(p - refs) > 0.25 * np.maximum(np.abs(refs), 1e-9)
+        bad = ~ok | far | (p.imag < -1e-9 * np.abs(p))
+        if np.any(bad):
+            p_b, x_b = eig_pick(None, C1[bad], K0[bad], refs[bad], vrefs[:, bad])
+            p[bad], x[bad, :, 0] = p_b, x_b.T
+        return p, x[:, :, 0].T
 
     for i, v in enumerate(velocities):
         q = 0.5 * density * v * v
         k0 = np.clip(p_ref.imag * b / v, lo, hi)
-        p0, e0 = solve(k0, v, q, p_ref, vec_ref)
+        p0, e0 = solve(k0, v, q, p_ref, vec_ref, full=i == 0)
         f0 = p0.imag * b / v - k0
         k1 = np.clip(k0 + f0, lo, hi)
-        done = np.abs(f0) <= tol * np.maximum(k0, 1e-12)
+        done = np.abs(f0) <= tol * np.maximum(k0, k_floor)
         k1 = np.where(done, k0, k1)
         p1, e1 = p0, e0
         for _ in range(max_iter):
@@ -340,7 +379,7 @@ def _continued_roots(gaf: GAF, velocities, density: float, n_tracked: int, tol: 
                 break
             p1, e1 = solve(k1, v, q, p0, e0)
             f1 = p1.imag * b / v - k1
-            converged = np.abs(f1) <= tol * np.maximum(k1, 1e-12)
+            converged = np.abs(f1) <= tol * np.maximum(k1, k_floor)
             slope = np.where(np.abs(k1 - k0) > 0, (f1 - f0) / np.where(k1 != k0, k1 - k0, 1.0), -1.0)
             slope = np.where(np.abs(slope) > 1e-12, slope, -1.0)
             step = np.where(converged | done, 0.0, -f1 / slope)
