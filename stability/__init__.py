@@ -3,7 +3,8 @@
 Wing models and cases; the coupled model (:class:`AeroelasticModel`, built once per wing, root
 angle and device) and the flight condition (:class:`FlightCondition`); the beam-lattice mapping,
 static aeroelastic equilibrium, the linear aeroelastic model about it (modal structure, linear
-UVLM, Krylov ROM, coupled state space) and flutter sweeps; nonlinear time-domain gust response;
+UVLM, Krylov ROM, coupled state space) and flutter sweeps; generalised aerodynamic forces and
+frequency-domain flutter (k, p-k, g-method); nonlinear time-domain gust response;
 structural studies of wing beams; results as data (``to_xarray``, ``save``, :func:`load`). The
 command line (``aerowarp``) is in ``stability.cli``.
 """
@@ -14,7 +15,9 @@ from .controls import ControlSurface
 from .convergence import ConvergenceStudy, convergence_study
 from .exceptions import Interrupted
 from .flutter import FlutterEvent, FlutterResult, StructuralModeError, flutter_sweep
+from .frequency_domain import FrequencyDomainResult, frequency_domain_flutter, vg_table
 from .fullorder import FullOrderModes, RomError, full_order_eigenvalues
+from .gaf import GAF, ModalBasis, RogerFit, generalized_aero_forces, read_gaf
 from .mapping import StripMap
 from .maps import FlutterMap, flutter_map
 from .model import AeroelasticModel, FlightCondition, ModelMismatchError
@@ -30,11 +33,13 @@ from .wing import WingModel
 __all__ = [
     "AeroelasticConvergenceError", "AeroelasticModel", "AeroelasticStepper", "BendingTest", "Checkpoint",
     "CheckpointError", "ControlSurface", "ConvergenceStudy", "CouplingSettings", "DeformedModes", "FlightCondition",
-    "FlutterEvent", "FlutterMap", "FlutterResult", "FrequencyResponse", "FullOrderModes", "Interrupted", "LinearModel",
+    "FlutterEvent", "FlutterMap", "FlutterResult", "FrequencyDomainResult", "FrequencyResponse", "FullOrderModes",
+    "GAF", "Interrupted", "LinearModel", "ModalBasis", "RogerFit",
     "LinearSettings", "ModelMismatchError", "RomError", "StaticEquilibrium", "StaticSettings", "StaticSweep",
     "StepResult", "StripMap",
     "StructuralModeError", "TimeHistory", "TorsionTest", "WingModel", "bending_test", "cases", "convergence_study",
-    "deformed_modes", "flutter_map", "flutter_sweep", "full_order_eigenvalues", "gust_response", "linear_model", "load",
+    "deformed_modes", "flutter_map", "flutter_sweep", "frequency_domain_flutter", "full_order_eigenvalues",
+    "generalized_aero_forces", "gust_response", "linear_model", "load", "read_gaf", "vg_table",
     "linear_system", "section_incidence_deg", "solve_equilibrium", "static_equilibrium", "static_sweep",
     "torsion_test",
 ]

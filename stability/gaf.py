@@ -631,6 +631,8 @@ def generalized_aero_forces(
     **options
         The fields of :class:`~stability.LinearSettings` as keywords.
     """
+    import aerowarp
+
     from .aeroelastic import linearise
     from .flutter import basis_shares
     from .model import as_model
@@ -669,37 +671,41 @@ def generalized_aero_forces(
         condition = model.condition(1.0 if velocity is None else velocity, 1.225)
     v = condition.velocity
     b = 0.5 * float(np.mean(model.wing.chord))
-    if basis is None:
-        stage = linearise(model, condition, settings, equilibrium is not None, equilibrium)
-        structure, projected, reference = stage.structure, stage.projected, stage.reference
-        mass, damping, stiffness = structure.M, structure.C, structure.K
-        frequencies = np.asarray(structure.frequencies_hz, dtype=float)
-        shares = basis_shares(structure, b)
+    if reduced_frequencies is not None:
+        k = np.atleast_1d(np.asarray(reduced_frequencies, dtype=float))
+        if k.ndim != 1 or k.size < 2 or not np.all(np.isfinite(k)) or np.any(np.diff(k) <= 0) or k[0] < 0:
+            raise ValueError(f"reduced_frequencies must be an increasing 1-D array of at least two non-negative "
+                             f"values, got {reduced_frequencies!r}")
+    elif speed_range is None:
+        raise ValueError("reduced_frequencies: give the reduced frequencies, or speed_range (m/s) to "
+                         "choose them from the modes")
     else:
-        projected, reference, shares = _projected_basis(model, condition, equilibrium, basis,
-                                                        settings.convected_gust, b)
-        mass, damping, stiffness = basis.matrices()
-        frequencies = basis.frequencies_hz
+        lo, hi = (float(s) for s in speed_range)
+        if not (0 < lo <= hi and np.isfinite(hi)):
+            raise ValueError(f"speed_range must be (low, high) positive speeds, got {speed_range!r}")
+    with aerowarp.blas_threads(model.device):
+        if basis is None:
+            stage = linearise(model, condition, settings, equilibrium is not None, equilibrium)
+            structure, projected, reference = stage.structure, stage.projected, stage.reference
+            mass, damping, stiffness = structure.M, structure.C, structure.K
+            frequencies = np.asarray(structure.frequencies_hz, dtype=float)
+            shares = basis_shares(structure, b)
+        else:
+            projected, reference, shares = _projected_basis(model, condition, equilibrium, basis,
+                                                            settings.convected_gust, b)
+            mass, damping, stiffness = basis.matrices()
+            frequencies = basis.frequencies_hz
     n = frequencies.size
     dt = projected.dt
     k_nyquist = np.pi * b / (v * dt)
     if reduced_frequencies is None:
-        if speed_range is None:
-            raise ValueError("reduced_frequencies: give the reduced frequencies, or speed_range (m/s) to "
-                             "choose them from the modes")
-        lo, hi = (float(s) for s in speed_range)
-        if not (0 < lo <= hi and np.isfinite(hi)):
-            raise ValueError(f"speed_range must be (low, high) positive speeds, got {speed_range!r}")
         k = auto_reduced_frequencies(frequencies, b, lo, hi, k_nyquist)
     else:
-        k = np.atleast_1d(np.asarray(reduced_frequencies, dtype=float))
-        if k.ndim != 1 or k.size < 2 or not np.all(np.isfinite(k)) or np.any(np.diff(k) <= 0):
-            raise ValueError(f"reduced_frequencies must be an increasing 1-D array of at least two values, "
-                             f"got {reduced_frequencies!r}")
-        if k[0] < 0 or k[-1] >= k_nyquist:
+        if k[-1] >= k_nyquist:
             raise ValueError(f"reduced_frequencies must lie in [0, {k_nyquist:.4g}) (the Nyquist limit "
                              f"pi b / (V dt) of the UVLM's step), got [{k[0]:g}, {k[-1]:g}]")
-    q_hh, q_hg = _response(projected, n, k, v / b, dt, 0.5 * condition.density * v * v, v)
+    with aerowarp.blas_threads(model.device):
+        q_hh, q_hg = _response(projected, n, k, v / b, dt, 0.5 * condition.density * v * v, v)
     attrs = dict(wing=model.wing.name, alpha_deg=model.alpha_deg, velocity=v, deformed=equilibrium is not None,
                  tip_deflection=0.0 if equilibrium is None else float(equilibrium.tip_displacement[2]),
                  dt=dt, k_nyquist=float(k_nyquist), source="aerowarp UVLM",
