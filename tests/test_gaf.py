@@ -106,9 +106,9 @@ def test_strip_moment_gafs_within_3_percent_at_16_panels(strip_tables, k):
 
 def test_strip_steady_gafs(strip_tables):
     """k = 0: no pure-plunge force, and the steady lift acts at the quarter chord (the moment
-    about the elastic axis is the lift times 0.1 chord within 0.1 %); the lift slope is 2 pi less
-    the 30-chord wake's starting vortex (its downwash c / (2 d) of the incidence: 1.7 %) within
-    1 % (measured 2.5 % low in all)."""
+    about the elastic axis is the lift times 0.1 chord within 0.1 %, measured 0.03 %); the lift
+    slope is 2 pi less the 30-chord wake's starting vortex (its downwash c / (2 d) of the
+    incidence: 1.67 %) within 1 % (measured 1.65 % below 2 pi)."""
     q = strip_tables[16].q_hh[0]
     lift, moment = q[0, 1].real, q[1, 1].real
     assert abs(q[0, 0]) < 1e-8 * abs(lift) and abs(q[1, 0]) < 1e-8 * abs(lift)
@@ -118,7 +118,7 @@ def test_strip_steady_gafs(strip_tables):
 
 def test_spline_interpolates_between_the_tabulated_points(pazy):
     """The spline through the 20 automatic points against the UVLM's own GAFs at the midpoints
-    between them (log midpoints): within 1 % of each matrix's norm (measured below 0.2 %)."""
+    between them (log midpoints): within 1 % of each matrix's norm (measured 0.1 % at most)."""
     wing, gaf = pazy
     np.testing.assert_allclose(gaf.at(gaf.k[5]), gaf.q_hh[5], rtol=1e-12, atol=1e-14)
     mids = np.sqrt(gaf.k[2:-1] * gaf.k[3:])[::4]
@@ -162,7 +162,7 @@ def test_roger_fit_error(pazy):
 def test_roger_state_space_flutters_where_pk_does(pazy):
     """The finite state space of the 6-lag fit: its flutter onset (the highest real part among
     the roots above 10 Hz crossing zero, bisected) within 1 % of the p-k onset on the same table
-    (measured 0.05 %)."""
+    (measured 61.42 against 61.76 m/s, 0.54 % low: the fit's error)."""
     _, gaf = pazy
     fit = gaf.roger(6)
     sys = fit.statespace(60.0, 1.225)
@@ -209,9 +209,9 @@ def test_gaf_files_round_trip(pazy, tmp_path, suffix):
 
 def test_gust_column_is_sears_like_on_the_strip(strip_tables):
     """The gust column of the strip: the steady gust GAF is the lift of an incidence w / V (the
-    pitch column's steady lift, 1 rad = 1 per unit w / V) within 0.1 %."""
+    pitch column's steady lift, 1 rad = 1 per unit w / V; equal to round-off, measured)."""
     gaf = strip_tables[16]
-    assert gaf.q_hg[0, 0].real == pytest.approx(gaf.q_hh[0, 0, 1].real, rel=1e-3)
+    assert gaf.q_hg[0, 0].real == pytest.approx(gaf.q_hh[0, 0, 1].real, rel=1e-9)
 
 
 # ----------------------------------------------------------------------------- bad input
