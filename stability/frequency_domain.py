@@ -60,14 +60,22 @@ class FrequencyDomainResult(FlutterResult):
 
     Attributes
     ----------
+    velocities : (n_v,) m/s.
+    eigenvalues : (n_v, n_modes) complex rad/s, the tracked roots (one per mode and speed: each
+        method's eigenproblem is the mode's own).
+    damping : (n_v, n_modes) damping ratio ``zeta = -Re(p) / |p|`` (positive: stable).
+    frequency_hz : (n_v, n_modes) ``Im(p) / 2 pi``.
+    tracked : (n_v, n_modes) complex rad/s, the roots ``p``.
+    tip_deflection : (n_v,) m, the table's equilibrium's tip z (0 for the undeformed wing).
+    onsets : list of FlutterEvent (:func:`~stability.flutter.find_events`).
+    settings : dict, the method, density, modes, the table's k range and attrs, timings.
+    model : the AeroelasticModel the table was computed on (None for a table given).
+    damping_error, verified, refined : None (no reduced model, no refinement).
+    mode_shares : (n_v, n_modes, 3) or None, from the table's ``shares``.
     reduced_frequency : (n_v, n_modes) the k of each tracked mode's root, ``Im(p) b / V`` (NaN
         where the k-method's branch does not reach the speed).
     method : "pk", "g" or "k".
     gaf : the GAF table the roots were found with.
-
-    The other attributes are :class:`~stability.FlutterResult`'s: ``eigenvalues`` are the
-    tracked roots (one per mode and speed), ``damping`` the damping ratio ``zeta`` (positive:
-    stable), ``tip_deflection`` the table's equilibrium's (0 for the undeformed wing).
     """
 
     reduced_frequency: np.ndarray | None = None

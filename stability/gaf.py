@@ -458,7 +458,19 @@ class RogerFit:
 
     @classmethod
     def fit(cls, gaf: GAF, n_lags: int, lags=None, k_range=None) -> "RogerFit":
-        """Fit ``gaf`` (see :meth:`GAF.roger`)."""
+        """Fit ``gaf`` (see :meth:`GAF.roger`).
+
+        Parameters
+        ----------
+        gaf : GAF
+            The table.
+        n_lags : int
+            Lag terms, >= 0.
+        lags : (n_lags,) array_like or None
+            Reduced lag roots (None: :func:`roger_lags` of the highest fitted k).
+        k_range : (float, float) or None
+            The tabulated k fitted (None: all).
+        """
         if isinstance(n_lags, bool) or int(n_lags) != n_lags or n_lags < 0:
             raise ValueError(f"n_lags must be a non-negative integer, got {n_lags!r}")
         n_lags = int(n_lags)
