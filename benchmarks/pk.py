@@ -22,12 +22,12 @@ from __future__ import annotations
 
 import os
 import platform
-import statistics
 import time
 
 import numpy as np
 
 import stability
+from control_surfaces import _median
 
 SPEEDS = np.linspace(40.0, 90.0, 81)
 
@@ -36,12 +36,7 @@ def timed(fn, repeats: int):
     """The median wall time of ``repeats`` calls of ``fn`` (after one warm-up call) and the last
     result."""
     fn()
-    times, out = [], None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), out
+    return _median(fn, repeats)
 
 
 def main():
