@@ -457,17 +457,9 @@ def g_method(gaf: GAF, velocities, density: float, n_tracked: int | None = None,
 
     Parameters
     ----------
-    gaf : GAF
-    velocities : (n_v,) array_like
-        m/s, increasing.
-    density : float
-        kg/m^3.
-    n_tracked : int or None
-        The lowest modes followed (None: all).
-    tol : float
-        Relative convergence of each root's reduced frequency.
-    max_iter : int
-        Secant iterations per speed.
+    gaf, velocities, density, n_tracked, tol, max_iter
+        As :func:`pk_method`'s (the table; m/s, increasing; kg/m^3; the lowest modes followed;
+        the reduced frequency's relative convergence; secant iterations per speed).
     """
     b = gaf.semichord
 
