@@ -4,7 +4,7 @@ Wing models and cases; the coupled model (:class:`AeroelasticModel`, built once 
 angle and device) and the flight condition (:class:`FlightCondition`); the beam-lattice mapping,
 static aeroelastic equilibrium, the linear aeroelastic model about it (modal structure, linear
 UVLM, Krylov ROM, coupled state space) and flutter sweeps; generalised aerodynamic forces and
-frequency-domain flutter (k, p-k, g-method); nonlinear time-domain gust response;
+frequency-domain flutter (k, p-k, g-method); the Modal Rotation Method's statics; nonlinear time-domain gust response;
 structural studies of wing beams; results as data (``to_xarray``, ``save``, :func:`load`). The
 command line (``aerowarp``) is in ``stability.cli``.
 """
@@ -21,6 +21,7 @@ from .gaf import GAF, ModalBasis, RogerFit, generalized_aero_forces, read_gaf
 from .mapping import StripMap
 from .maps import FlutterMap, flutter_map
 from .model import AeroelasticModel, FlightCondition, ModelMismatchError
+from .mrm import ModalRotationEquilibrium, modal_rotation_equilibrium
 from .results import FrequencyResponse, load
 from .settings import CouplingSettings, LinearSettings, StaticSettings
 from .static import (AeroelasticConvergenceError, StaticEquilibrium, StaticSweep, section_incidence_deg,
@@ -34,12 +35,13 @@ __all__ = [
     "AeroelasticConvergenceError", "AeroelasticModel", "AeroelasticStepper", "BendingTest", "Checkpoint",
     "CheckpointError", "ControlSurface", "ConvergenceStudy", "CouplingSettings", "DeformedModes", "FlightCondition",
     "FlutterEvent", "FlutterMap", "FlutterResult", "FrequencyDomainResult", "FrequencyResponse", "FullOrderModes",
-    "GAF", "Interrupted", "LinearModel", "ModalBasis", "RogerFit",
+    "GAF", "Interrupted", "LinearModel", "ModalBasis", "ModalRotationEquilibrium", "RogerFit",
     "LinearSettings", "ModelMismatchError", "RomError", "StaticEquilibrium", "StaticSettings", "StaticSweep",
     "StepResult", "StripMap",
     "StructuralModeError", "TimeHistory", "TorsionTest", "WingModel", "bending_test", "cases", "convergence_study",
     "deformed_modes", "flutter_map", "flutter_sweep", "frequency_domain_flutter", "full_order_eigenvalues",
-    "generalized_aero_forces", "gust_response", "linear_model", "load", "read_gaf", "vg_table",
+    "generalized_aero_forces", "gust_response", "linear_model", "load", "modal_rotation_equilibrium", "read_gaf",
+    "vg_table",
     "linear_system", "section_incidence_deg", "solve_equilibrium", "static_equilibrium", "static_sweep",
     "torsion_test",
 ]
