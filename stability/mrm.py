@@ -54,8 +54,10 @@ class ModalRotationEquilibrium(Saved):
     tip_displacement : (3,) m, G, of the reference line's tip (MRM).
     lift : float, N, normal to the stream, meshed half.
     lattice : aerowarp.Lattice, the deformed lattice of the last aerodynamic solve.
-    iterations : int. history : tuple of float, the relative update of each iteration.
-    model, condition : what it was solved for. timings : dict, seconds ("aero", "structure").
+    iterations : int, the fixed-point iterations.
+    history : tuple of float, the relative update of each iteration.
+    model, condition : what it was solved for (AeroelasticModel, FlightCondition).
+    timings : dict, seconds ("aero": the UVLM solves, "structure": the kinematics and projection).
     """
 
     modal_coordinates: np.ndarray
