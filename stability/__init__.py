@@ -21,7 +21,7 @@ from .gaf import GAF, ModalBasis, RogerFit, generalized_aero_forces, read_gaf
 from .mapping import StripMap
 from .maps import FlutterMap, flutter_map
 from .model import AeroelasticModel, FlightCondition, ModelMismatchError
-from .mrm import ModalRotationEquilibrium, modal_rotation_equilibrium
+from .mrm import ModalRotationEquilibrium, modal_rotation_equilibrium, modal_rotation_flutter
 from .results import FrequencyResponse, load
 from .settings import CouplingSettings, LinearSettings, StaticSettings
 from .static import (AeroelasticConvergenceError, StaticEquilibrium, StaticSweep, section_incidence_deg,
@@ -40,7 +40,8 @@ __all__ = [
     "StepResult", "StripMap",
     "StructuralModeError", "TimeHistory", "TorsionTest", "WingModel", "bending_test", "cases", "convergence_study",
     "deformed_modes", "flutter_map", "flutter_sweep", "frequency_domain_flutter", "full_order_eigenvalues",
-    "generalized_aero_forces", "gust_response", "linear_model", "load", "modal_rotation_equilibrium", "read_gaf",
+    "generalized_aero_forces", "gust_response", "linear_model", "load", "modal_rotation_equilibrium", "modal_rotation_flutter",
+    "read_gaf",
     "vg_table",
     "linear_system", "section_incidence_deg", "solve_equilibrium", "static_equilibrium", "static_sweep",
     "torsion_test",

@@ -48,7 +48,7 @@ from .flutter import FlutterResult, find_events, track_modes
 from .gaf import GAF, generalized_aero_forces
 
 __all__ = ["FrequencyDomainResult", "frequency_domain_flutter", "k_method", "pk_method", "g_method",
-           "vg_table", "nastran_g"]
+           "vg_table", "nastran_g", "retracked"]
 
 METHODS = ("pk", "g", "k")
 
@@ -257,7 +257,7 @@ def frequency_domain_flutter(
     if not 1 <= n_tracked <= gafs.n_modes:
         raise ValueError(f"n_tracked must be in 1..{gafs.n_modes} (the table's modes), got {n_tracked}")
     kwargs = dict(k_points=k_points) if solver is k_method else dict(tol=tol, max_iter=max_iter)
-    roots, vectors, k = solver(gafs, velocities, density, n_tracked, **kwargs)
+    roots, vectors, k = retracked(*solver(gafs, velocities, density, n_tracked, **kwargs))
     t2 = time.perf_counter()
     name = next((m for m, f in _SOLVERS.items() if f is solver), getattr(solver, "__name__", "custom"))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -277,6 +277,19 @@ def frequency_domain_flutter(
         info["alpha_deg"] = model.alpha_deg
     return FrequencyDomainResult(velocities, roots.copy(), damping, freq, roots, tip, events, info, model,
                                  None, None, shares, None, k, name, gafs)
+
+
+def retracked(roots: np.ndarray, vectors: np.ndarray, k: np.ndarray) -> tuple:
+    """The roots (n_v, n_t), their vectors (n_v, n, n_t) and reduced frequencies (n_v, n_t)
+    with the modes followed across the speeds by their shapes' correlation and the roots'
+    distance (:func:`~stability.flutter.track_modes`, as :func:`~stability.flutter_sweep`
+    follows its modes): a continuation that swaps two modes at a coalescence is undone. Speeds
+    where a root is missing (NaN: the k-method's branches) are left as they are."""
+    if not (np.all(np.isfinite(roots)) and np.all(np.isfinite(vectors))):
+        return roots, vectors, k
+    _, order = track_modes(list(roots), list(vectors), return_order=True)
+    rows = np.arange(roots.shape[0])[:, None]
+    return roots[rows, order], np.stack([x[:, o] for x, o in zip(vectors, order)]), k[rows, order]
 
 
 def _solver(method):
@@ -299,6 +312,20 @@ def _structure(gaf: GAF, n_tracked: int):
 
 #: Newton steps of a root at one k before every root of the state form is computed instead.
 NEWTON_STEPS = 12
+#: Two modes' roots closer than this (relative) are one root.
+SAME_ROOT = 1e-6
+
+
+def _duplicates(roots: np.ndarray, refs: np.ndarray) -> np.ndarray:
+    """The modes whose root another mode holds, nearer its own reference (indices)."""
+    closeness = np.abs(roots - refs) / np.maximum(np.abs(refs), 1e-300)
+    kept, dup = [], []
+    for j in np.argsort(closeness):
+        if any(abs(roots[j] - roots[i]) <= SAME_ROOT * abs(roots[j]) for i in kept):
+            dup.append(j)
+        else:
+            kept.append(j)
+    return np.array(sorted(dup), dtype=int)
 
 
 def _continued_roots(gaf: GAF, velocities, density: float, n_tracked: int, tol: float, max_iter: int,
@@ -322,9 +349,10 @@ def _continued_roots(gaf: GAF, velocities, density: float, n_tracked: int, tol: 
     eye = np.eye(n)
     k_floor = 1e-3 * hi          # the tolerance's floor: a root that turns real converges at k = 0
 
-    def eig_pick(_, C1, K0, refs, vrefs):
+    def eig_pick(_, C1, K0, refs, vrefs, avoid=None):
         """Every root of the state form; each mode's the nearest to its reference (the shapes'
-        correlation breaking ties, a root in the lower half plane penalised)."""
+        correlation breaking ties, a root in the lower half plane penalised, and one of
+        ``avoid``, roots other modes hold, excluded)."""
         m = refs.size
         A = np.zeros((m, 2 * n, 2 * n), dtype=complex)
         A[:, :n, n:] = eye
@@ -336,19 +364,22 @@ def _continued_roots(gaf: GAF, velocities, density: float, n_tracked: int, tol: 
             np.sum(np.abs(shape) ** 2, axis=1) * np.sum(np.abs(vrefs) ** 2, axis=0)[:, None], 1e-300)
         scale = np.maximum(np.abs(refs), 1e-9)[:, None]
         cost = np.abs(lam - refs[:, None]) / scale - 0.1 * mac + 10.0 * (lam.imag < -1e-9 * scale)
+        if avoid is not None and np.size(avoid):
+            held = np.abs(lam[:, :, None] - np.asarray(avoid)[None, None, :]) <= SAME_ROOT * np.abs(lam)[:, :, None]
+            cost = cost + 100.0 * held.any(axis=2)
         pick = np.argmin(cost, axis=1)
         t = np.arange(m)
         return lam[t, pick], shape[t, :, pick].T
 
-    def solve(k, v, q, refs, vrefs, full: bool = False):
+    def solve(k, v, q, refs, vrefs, full: bool = False, avoid=None):
         """Each mode's root of ``M p^2 + (C + C_a(k)) p + K + K_a(k)`` near ``refs``: Newton's
         iteration for the nonlinear eigenproblem (``x <- T(p)^-1 T'(p) x``, ``p <- p - x.x /
         x.y``) from the reference root and shape; where it does not settle near the reference
         (or with ``full``), every root of the state form and the nearest one."""
         c_a, k_a = matrices(k, v, q)
         C1, K0 = C[None] + c_a, K[None] + k_a
-        if full:
-            return eig_pick(None, C1, K0, refs, vrefs)
+        if full or avoid is not None:
+            return eig_pick(None, C1, K0, refs, vrefs, avoid)
         p, x = refs.astype(complex).copy(), vrefs.T.astype(complex).copy()[:, :, None]     # (m, n, 1)
         x /= np.linalg.norm(x, axis=1, keepdims=True)
         ok = np.zeros(refs.size, dtype=bool)
@@ -373,19 +404,16 @@ def _continued_roots(gaf: GAF, velocities, density: float, n_tracked: int, tol: 
             p[bad], x[bad, :, 0] = p_b, x_b.T
         return p, x[:, :, 0].T
 
-    for i, v in enumerate(velocities):
-        q = 0.5 * density * v * v
-        k0 = np.clip(p_ref.imag * b / v, lo, hi)
-        p0, e0 = solve(k0, v, q, p_ref, vec_ref, full=i == 0)
+    def converge(v, q, k0, refs, vrefs, full, avoid=None):
+        """The modes' roots at one speed: secant steps in k from ``k0`` (all modes at once)."""
+        p0, e0 = solve(k0, v, q, refs, vrefs, full, avoid)
         f0 = p0.imag * b / v - k0
-        k1 = np.clip(k0 + f0, lo, hi)
         done = np.abs(f0) <= tol * np.maximum(k0, k_floor)
-        k1 = np.where(done, k0, k1)
-        p1, e1 = p0, e0
+        k1 = np.where(done, k0, np.clip(k0 + f0, lo, hi))
         for _ in range(max_iter):
             if np.all(done):
                 break
-            p1, e1 = solve(k1, v, q, p0, e0)
+            p1, e1 = solve(k1, v, q, p0, e0, False, avoid)
             f1 = p1.imag * b / v - k1
             converged = np.abs(f1) <= tol * np.maximum(k1, k_floor)
             slope = np.where(np.abs(k1 - k0) > 0, (f1 - f0) / np.where(k1 != k0, k1 - k0, 1.0), -1.0)
@@ -405,9 +433,18 @@ def _continued_roots(gaf: GAF, velocities, density: float, n_tracked: int, tol: 
                 j = int(np.flatnonzero(~done)[0])
                 raise RuntimeError(f"{name} at {v:g} m/s: mode {j}'s reduced frequency did not converge in "
                                    f"{max_iter} iterations (k = {k1[j]:.6g}, residual {f0[j]:.2e})")
-        roots[i] = p0
-        vectors[i] = e0
-        ks[i] = k0
+        return p0, e0, k0
+
+    for i, v in enumerate(velocities):
+        q = 0.5 * density * v * v
+        p, e, k = converge(v, q, np.clip(p_ref.imag * b / v, lo, hi), p_ref, vec_ref, i == 0)
+        # two modes on one root (near a coalescence): the one farther from its reference takes
+        # the nearest other root
+        dup = _duplicates(p, p_ref)
+        if dup.size:
+            keep = np.setdiff1d(np.arange(p.size), dup)
+            p[dup], e[:, dup], k[dup] = converge(v, q, k[dup], p_ref[dup], vec_ref[:, dup], True, p[keep])
+        roots[i], vectors[i], ks[i] = p, e, k
         p_ref, vec_ref = roots[i].copy(), vectors[i].copy()
     return roots, vectors, ks
 

@@ -584,6 +584,8 @@ def _roger_basis(p: np.ndarray, lags: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- from the UVLM
 #: Reduced frequencies of an automatic table: this many, 0 and then geometrically spaced.
 AUTO_POINTS = 20
+#: The highest reduced frequency of an automatic table, as a share of the UVLM step's Nyquist limit.
+NYQUIST_SHARE = 0.8
 
 
 def generalized_aero_forces(
@@ -621,14 +623,16 @@ def generalized_aero_forces(
         panels); well below it for accuracy (a wake wavelength is ``pi n_chord / k`` panels).
         None: ``AUTO_POINTS`` values,
         0 then geometric from 0.3 times the lowest mode's k at the top of ``speed_range`` to
-        1.5 times the highest's at its bottom (capped at half the Nyquist limit).
+        1.5 times the highest's at its bottom (capped at 0.8 of the Nyquist limit).
     mach : float
         Mach number; the UVLM is incompressible, so only 0 is computed (tables at other Mach
         numbers can be brought with :func:`read_gaf`).
-    equilibrium : StaticEquilibrium or None
+    equilibrium : StaticEquilibrium, ModalRotationEquilibrium or None
         A static aeroelastic equilibrium of the same wing and root angle to linearise about (its
-        speed is the reference speed; the stiffness has its load stiffness). None: the undeformed
-        wing.
+        speed is the reference speed; with the beam's modes the stiffness has its load
+        stiffness; a given basis keeps its own matrices, and is what a
+        :class:`~stability.ModalRotationEquilibrium` needs: its ``rotated_modes()``). None: the
+        undeformed wing.
     alpha_deg : float or None
         Root pitch, deg (None: 0, the model's, or the equilibrium's).
     velocity : float or None
@@ -678,6 +682,11 @@ def generalized_aero_forces(
     settings = resolve(LinearSettings, settings, options, "generalized_aero_forces")
     if equilibrium is not None:
         model.check_result(equilibrium, "equilibrium")
+        from .static import StaticEquilibrium
+
+        if basis is None and not isinstance(equilibrium, StaticEquilibrium):
+            raise ValueError("equilibrium: an equilibrium other than a StaticEquilibrium (a modal rotation one) "
+                             "needs its modal basis, modes=equilibrium.rotated_modes()")
         condition = equilibrium.condition
     else:
         condition = model.condition(1.0 if velocity is None else velocity, 1.225)
@@ -730,7 +739,7 @@ def auto_reduced_frequencies(frequencies_hz, semichord: float, low: float, high:
                              count: int = AUTO_POINTS) -> np.ndarray:
     """``count`` reduced frequencies serving modes of ``frequencies_hz`` between the speeds
     ``low`` and ``high`` (m/s): 0, then geometric from ``0.3 omega_min b / high`` to
-    ``1.5 omega_max b / low`` (at most half of ``k_nyquist``).
+    ``1.5 omega_max b / low`` (at most ``NYQUIST_SHARE`` of ``k_nyquist``).
 
     Parameters
     ----------
@@ -746,7 +755,7 @@ def auto_reduced_frequencies(frequencies_hz, semichord: float, low: float, high:
         Points, >= 3.
     """
     w = 2 * np.pi * np.asarray(frequencies_hz, dtype=float)
-    k_hi = min(1.5 * w.max() * semichord / low, 0.5 * k_nyquist)
+    k_hi = min(1.5 * w.max() * semichord / low, NYQUIST_SHARE * k_nyquist)
     k_lo = min(0.3 * w.min() * semichord / high, 0.1 * k_hi)
     return np.concatenate([[0.0], np.geomspace(k_lo, k_hi, count - 1)])
 

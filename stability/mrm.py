@@ -25,6 +25,7 @@ Anderson's acceleration (as :func:`~stability.static_equilibrium`).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -35,7 +36,8 @@ import structures as st
 
 from .results import Saved, attrs_of, variable
 
-__all__ = ["ModalRotationEquilibrium", "modal_rotation_equilibrium", "modal_rotation_shape"]
+__all__ = ["ModalRotationEquilibrium", "modal_rotation_equilibrium", "modal_rotation_flutter", "modal_rotation_jacobian",
+           "modal_rotation_shape"]
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,9 @@ class ModalRotationEquilibrium(Saved):
     history : tuple of float, the relative update of each iteration.
     model, condition : what it was solved for (AeroelasticModel, FlightCondition).
     timings : dict, seconds ("aero": the UVLM solves, "structure": the kinematics and projection).
+    modes : (n_dof, n_modes) the linear modes on all the beam's dofs (zero at the clamp).
+    vertex_forces : (n_chord + 1, n_span + 1, 3) N, G, the last solve's forces at the rings'
+        vertices.
     """
 
     modal_coordinates: np.ndarray
@@ -72,6 +77,8 @@ class ModalRotationEquilibrium(Saved):
     model: object = field(repr=False)
     condition: object = None
     timings: dict = field(default_factory=dict)
+    modes: np.ndarray | None = field(default=None, repr=False)
+    vertex_forces: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def n_modes(self) -> int:
@@ -80,6 +87,41 @@ class ModalRotationEquilibrium(Saved):
     @property
     def velocity(self) -> float:
         return self.condition.velocity
+
+    def rotated_modes(self):
+        """The linear modes rotated by the deformation: the MRM kinematics' tangent ``dq/dxi`` at
+        the equilibrium's coordinates, as a :class:`~stability.ModalBasis` (the linear modes'
+        frequencies, unit generalised masses) for :func:`~stability.generalized_aero_forces`:
+        the MRM's flutter model (:func:`modal_rotation_flutter`)."""
+        from .gaf import ModalBasis
+
+        beam = self.beam_state.beam
+        jac = modal_rotation_jacobian(beam, self.modes, self.modal_coordinates)
+        return ModalBasis(self.frequencies_hz, jac.reshape(beam.n_nodes, 6, self.n_modes))
+
+    def beam_tangent(self) -> tuple:
+        """The geometrically exact beam's tangent at the MRM shape on the rotated modes:
+        ``(J^T M J, J^T (K_t - K_f) J)`` (n_modes, n_modes) each, ``J`` =
+        :meth:`rotated_modes`' shapes, ``M`` and ``K_t`` the beam's mass and tangent stiffness
+        at the shape (``structures.linear_matrices``), ``K_f`` the load stiffness of the last
+        solve's aerodynamic forces held at the lattice's vertices (as
+        :class:`~stability.linear.ModalStructure`'s). The MRM's own model is the linear modes'
+        (unit masses, ``(2 pi f)^2``): its potential's Hessian lacks the geometric stiffness of
+        the internal forces its few modes cannot carry (the shear and axial forces), which the
+        beam's tangent has.
+        """
+        beam = self.beam_state.beam
+        free = beam.free_dofs
+        strips = self.model.strips_for(self.condition)
+        state = st.BeamState(beam, self.beam_state.q)
+        mass, _, stiffness = st.linear_matrices(beam, state)
+        k_f = strips.load_stiffness(state, strips.ring_transpose(self.vertex_forces))[free][:, free]
+        jac = modal_rotation_jacobian(beam, self.modes, self.modal_coordinates)[free]
+        return jac.T @ (mass @ jac), jac.T @ ((stiffness - k_f) @ jac)
+
+    @property
+    def alpha_deg(self) -> float:
+        return self.model.alpha_deg
 
     def to_xarray(self):
         """The equilibrium as an ``xarray.Dataset``: ``modal_coordinates`` (dim ``mode``),
@@ -140,6 +182,28 @@ def modal_rotation_shape(beam: st.Beam, shapes: np.ndarray, xi: np.ndarray) -> n
     return q.ravel()
 
 
+def modal_rotation_jacobian(beam: st.Beam, shapes: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """(n_dof, n_modes) ``dq/dxi`` of :func:`modal_rotation_shape` at ``xi``: central differences
+    with steps of 1e-6 of the largest coordinate (at least 1e-9).
+
+    Parameters
+    ----------
+    beam : structures.Beam
+    shapes : (n_dof, n_modes) ndarray
+        The linear modes on all dofs.
+    xi : (n_modes,) ndarray
+        Modal coordinates.
+    """
+    xi = np.asarray(xi, dtype=float)
+    step = 1e-6 * max(float(np.abs(xi).max(initial=0.0)), 1e-3)
+    jac = np.empty((beam.n_dof, xi.size))
+    for j in range(xi.size):
+        e = np.zeros(xi.size)
+        e[j] = step
+        jac[:, j] = (modal_rotation_shape(beam, shapes, xi + e) - modal_rotation_shape(beam, shapes, xi - e)) / (2 * step)
+    return jac
+
+
 def _chain_check(beam: st.Beam) -> None:
     """The MRM's chain: the clamp at node 0 and each element's nodes consecutive."""
     if beam.clamped_node != 0 or np.any(np.diff(np.asarray(beam.elements), axis=1) != 1) or np.any(
@@ -155,6 +219,7 @@ def modal_rotation_equilibrium(
     alpha_deg: float | None = None,
     n_modes: int = 16,
     gravity: bool = False,
+    initial: ModalRotationEquilibrium | None = None,
     device: str | None = None,
     settings=None,
     **options,
@@ -177,6 +242,8 @@ def modal_rotation_equilibrium(
         Linear modes of the basis.
     gravity : bool
         Gravity on the beam's masses (as generalised forces on the MRM shape).
+    initial : ModalRotationEquilibrium or None
+        An MRM equilibrium of the same model and modes to start from (a sweep's previous speed).
     device : str or None
         Warp device of the aerodynamics (None: "cpu", or the model's).
     settings : StaticSettings or None
@@ -205,6 +272,11 @@ def modal_rotation_equilibrium(
     asm = model.assembler
     extra = model.extra_loads(condition)
     xi = np.zeros(structure.n_modes)
+    if initial is not None:
+        model.check_result(initial, "initial")
+        if initial.n_modes != structure.n_modes:
+            raise ValueError(f"initial has {initial.n_modes} modes, this solve {structure.n_modes}")
+        xi = initial.modal_coordinates.copy()
     cache = aerowarp.SteadyCache(warm_start=True)
     history, targets, updates = [], [], []
     timings = {"aero": 0.0, "structure": 0.0}
@@ -224,12 +296,7 @@ def modal_rotation_equilibrium(
             t1 = time.perf_counter()
             loads = aero + extra
             applied = -(asm.static(state.q, loads, tangent=False).r - asm.static(state.q, None, tangent=False).r)
-            step = 1e-6 * max(float(np.abs(xi).max()), 1e-3)
-            jac = np.empty((free.size, xi.size))
-            for j in range(xi.size):
-                e = np.zeros(xi.size)
-                e[j] = step
-                jac[:, j] = (dofs(xi + e)[free] - dofs(xi - e)[free]) / (2 * step)
+            jac = modal_rotation_jacobian(beam, shapes, xi)[free]
             target = np.linalg.solve(structure.K, jac.T @ applied)
             timings["aero"] += t1 - t0
             timings["structure"] += time.perf_counter() - t1
@@ -251,4 +318,124 @@ def modal_rotation_equilibrium(
     linear = (shapes @ xi).reshape(-1, 6)[:, :3]
     return ModalRotationEquilibrium(xi, np.asarray(structure.frequencies_hz, dtype=float), state, linear,
                                     state.displacements[beam.tip_node].copy(), float(sol.force[2]), lattice, it,
-                                    tuple(history), model, condition, timings)
+                                    tuple(history), model, condition, timings, shapes,
+                                    np.asarray(sol.vertex_forces[0]).copy())
+
+
+def modal_rotation_flutter(
+    wing,
+    velocities,
+    density: float = 1.225,
+    alpha_deg: float | None = None,
+    n_modes: int = 16,
+    method="pk",
+    reduced_frequencies=None,
+    ramp_step: float = 2.0,
+    n_tracked: int | None = None,
+    beam_tangent: bool = False,
+    deformed_lattice: bool = False,
+    device: str | None = None,
+    settings=None,
+    **options,
+):
+    """Flutter about the MRM's static equilibria, in the MRM's approximation (the AePW3 study's
+    second tool chain): at each speed the MRM equilibrium (:func:`modal_rotation_equilibrium`,
+    started from the previous speed's), its linear modes rotated by the deformation
+    (:meth:`ModalRotationEquilibrium.rotated_modes`), their GAFs on the undeformed (pitched)
+    wing's lattice (:func:`~stability.generalized_aero_forces`) and the modal structure of the
+    linear modes (unit masses, ``(2 pi f)^2`` stiffness: the MRM's elastic energy); the roots at
+    the speed by
+    the frequency-domain ``method``, each mode followed on that table from the sweep's first
+    speed up in steps of at most ``ramp_step``.
+
+    Parameters
+    ----------
+    wing : WingModel or AeroelasticModel
+        The wing.
+    velocities : (n_v,) array_like
+        Increasing free-stream speeds, m/s.
+    density : float
+        Air density, kg/m^3.
+    alpha_deg : float or None
+        Root pitch, deg (None: 0, or the model's).
+    n_modes : int
+        Linear modes of the MRM basis (and of the flutter model).
+    method : {"pk", "g", "k"} or callable
+        As :func:`~stability.frequency_domain_flutter`'s ("k" is refused: its branches are not
+        followed one speed at a time).
+    reduced_frequencies : array_like or None
+        Of each speed's table (None: chosen from the modes and ``velocities``).
+    ramp_step : float
+        m/s, the largest step of each table's continuation from the first speed.
+    n_tracked : int or None
+        The lowest modes followed (None: half the basis; the highest modes of the deformed
+        structure may need reduced frequencies above the table's).
+    beam_tangent : bool
+        The structure of the beam's tangent at the MRM shape on the rotated modes
+        (:meth:`ModalRotationEquilibrium.beam_tangent`) instead of the linear modes' (the MRM's).
+    deformed_lattice : bool
+        The GAFs about the MRM shape's lattice instead of the undeformed wing's (the MRM's).
+    device : str or None
+        Warp device.
+    settings : StaticSettings or None
+        Of the MRM statics.
+    **options
+        The fields of :class:`~stability.StaticSettings` as keywords.
+
+    Returns
+    -------
+    FrequencyDomainResult
+        ``tip_deflection`` the MRM equilibria's tip z; ``settings["equilibria"]`` their tip
+        displacements (m, G).
+    """
+    from .flutter import find_events
+    from .frequency_domain import FrequencyDomainResult, _solver, k_method, retracked
+    from .gaf import generalized_aero_forces
+    from .model import as_model
+    from .settings import StaticSettings, resolve
+
+    velocities = np.asarray(velocities, dtype=float)
+    if velocities.ndim != 1 or velocities.size < 2 or np.any(np.diff(velocities) <= 0) or velocities[0] <= 0:
+        raise ValueError("velocities must be an increasing 1-D array of at least two positive speeds (m/s)")
+    if not (np.isfinite(ramp_step) and ramp_step > 0):
+        raise ValueError(f"ramp_step must be a positive speed (m/s), got {ramp_step!r}")
+    solver = _solver(method)
+    if solver is k_method:
+        raise ValueError("modal_rotation_flutter: method 'k' has no root at a given speed; use 'pk' or 'g'")
+    model = as_model(wing, alpha_deg, device, "modal_rotation_flutter")
+    settings = resolve(StaticSettings, settings, options, "modal_rotation_flutter")
+    v0 = float(velocities[0])
+    roots, vectors, ks, tips, equilibria, basis_shares = [], [], [], [], [], []
+    eq, gaf = None, None
+    for v in velocities:
+        eq = modal_rotation_equilibrium(model, float(v), density, n_modes=n_modes, initial=eq, settings=settings)
+        gaf = generalized_aero_forces(model, eq.rotated_modes(), reduced_frequencies,
+                                      equilibrium=eq if deformed_lattice else None,
+                                      speed_range=(v0, float(velocities[-1])))
+        if beam_tangent:
+            mass, stiffness = eq.beam_tangent()
+            gaf = dataclasses.replace(gaf, mass=mass, stiffness=stiffness)
+        ramp = np.linspace(v0, v, max(2, int(np.ceil((v - v0) / ramp_step)) + 1)) if v > v0 else np.array([v, v + 1e-3])
+        p, x, k = solver(gaf, ramp, density, n_tracked or max(1, int(n_modes) // 2))
+        at = -1 if v > v0 else 0
+        roots.append(p[at])
+        vectors.append(x[at])
+        ks.append(k[at])
+        tips.append(float(eq.tip_displacement[2]))
+        equilibria.append(eq.tip_displacement.tolist())
+        basis_shares.append(gaf.shares)
+    roots, vectors_all, ks = retracked(np.array(roots), np.array(vectors), np.array(ks))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        damping = -roots.real / np.abs(roots)
+    freq = roots.imag / (2 * np.pi)
+    tip = np.array(tips)
+    weights = np.abs(vectors_all) ** 2                                   # (n_v, n, n_t)
+    weights = weights / np.maximum(weights.sum(axis=1, keepdims=True), 1e-300)
+    shares = np.einsum("vnt,vns->vts", weights, np.array(basis_shares))
+    events = find_events(velocities, damping, freq, tip)
+    name = getattr(solver, "__name__", "custom").replace("_method", "")
+    info = dict(method=f"mrm-{name}", density=float(density), alpha_deg=model.alpha_deg, n_modes=int(n_modes),
+                semichord=gaf.semichord, equilibria=equilibria, beam_tangent=bool(beam_tangent),
+                deformed_lattice=bool(deformed_lattice))
+    return FrequencyDomainResult(velocities, roots.copy(), damping, freq, roots, tip, events, info, model,
+                                 None, None, shares, None, ks, info["method"], gaf)
