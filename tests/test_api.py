@@ -258,6 +258,8 @@ def _kwargs_calls() -> dict:
             lambda: stability.frequency_domain_flutter(_small_wing(), [10.0, 20.0], n_modes=2, **bogus),
         "stability.modal_rotation_equilibrium":
             lambda: stability.modal_rotation_equilibrium(_small_wing(), 10.0, n_modes=2, **bogus),
+        "stability.modal_rotation_flutter":
+            lambda: stability.modal_rotation_flutter(_small_wing(), [10.0, 20.0], n_modes=2, **bogus),
         "stability.gust_response":
             lambda: stability.gust_response(_small_wing(), 10.0, 1.225, 1.0, None, 0.01, **bogus),
         "stability.flutter_map":

@@ -136,7 +136,7 @@ def test_automatic_reduced_frequencies(pazy):
     b, w = 0.05, 2 * np.pi * gaf.frequencies_hz
     assert gaf.k.size == 20 and gaf.k[0] == 0.0
     assert gaf.k[1] == pytest.approx(0.3 * w.min() * b / 80.0)
-    assert gaf.k[-1] == pytest.approx(min(1.5 * w.max() * b / 50.0, 0.5 * gaf.attrs["k_nyquist"]))
+    assert gaf.k[-1] == pytest.approx(min(1.5 * w.max() * b / 50.0, stability.gaf.NYQUIST_SHARE * gaf.attrs["k_nyquist"]))
     # pi b / (V dt), V dt one chordwise panel: pi M / 2
     assert gaf.attrs["k_nyquist"] == pytest.approx(np.pi * 8 / 2, rel=1e-9)
     k = auto_reduced_frequencies([1.0, 10.0], 0.5, 10.0, 20.0, 100.0, count=5)

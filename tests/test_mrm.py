@@ -83,6 +83,38 @@ def test_result_as_data(at_60, tmp_path):
     np.testing.assert_array_equal(back["tip_displacement"].values, mrm[8].tip_displacement)
 
 
+def test_flutter_about_the_mrm_shape(pazy):
+    """The Pazy's low-speed ("hump") flutter at 5 deg, which only the deflected wing has. The
+    state space about each exact equilibrium (16 modes; speeds 40, 42, 44, 48, 50 m/s): onset
+    42.13 m/s, 33.99 Hz, restabilisation 49.49 m/s. On the MRM's shapes with the linear modes
+    rotated by the deformation, the p-k method:
+
+    - with the beam's tangent on the rotated modes and the GAFs about the MRM lattice: onset
+      42.13 m/s, 34.01 Hz, restabilisation 49.46 m/s (measured; within 1 % asserted: the same
+      physics in another basis);
+    - in the MRM's own approximation (the linear modes' stiffness, the undeformed wing's GAFs):
+      no crossing, the torsion mode's damping ratio stays near 0.010 (measured 0.0101 to 0.0106)
+      where the state space's falls to -0.016: the MRM's potential lacks the geometric stiffness
+      of the internal forces its modes do not carry, which turns the deflected wing's torsion
+      (41 Hz at 40 m/s against the deformed beam's 35.6) onto the bending mode.
+    """
+    speeds = np.array([40.0, 42.0, 44.0, 48.0, 50.0])
+    reference = stability.flutter_sweep(pazy, speeds, 1.225, deformed=True, n_modes=16)
+    kinds = [(e.kind, e.mode) for e in reference.onsets]
+    assert kinds == [("onset", 2), ("restabilisation", 2)]
+    full = stability.modal_rotation_flutter(pazy, speeds, 1.225, n_modes=16, beam_tangent=True,
+                                            deformed_lattice=True)
+    assert [(e.kind, e.mode) for e in full.onsets] == kinds
+    for got, ref in zip(full.onsets, reference.onsets):
+        assert got.speed == pytest.approx(ref.speed, rel=0.01)
+        assert got.frequency_hz == pytest.approx(ref.frequency_hz, rel=0.01)
+        assert got.tip_deflection == pytest.approx(ref.tip_deflection, rel=0.01)
+    approximation = stability.modal_rotation_flutter(pazy, speeds, 1.225, n_modes=16)
+    assert approximation.onsets == []
+    torsion = approximation.mode_types.index("T1")
+    assert np.all(approximation.damping[:, torsion] > 0.009)
+
+
 def test_bad_inputs(pazy):
     with pytest.raises(ValueError, match="n_modes must be a positive integer"):
         stability.modal_rotation_equilibrium(pazy, 20.0, n_modes=0)
@@ -90,3 +122,8 @@ def test_bad_inputs(pazy):
         stability.modal_rotation_equilibrium(pazy, 20.0, n_mode=8)
     with pytest.raises(ValueError, match="velocity"):
         stability.modal_rotation_equilibrium(pazy, -20.0)
+    with pytest.raises(ValueError, match="method 'k' has no root"):
+        stability.modal_rotation_flutter(pazy, [20.0, 30.0], method="k")
+    eq = stability.modal_rotation_equilibrium(pazy, 20.0, n_modes=4)
+    with pytest.raises(ValueError, match="needs its modal basis"):
+        stability.generalized_aero_forces(pazy, 4, [0.0, 0.1], equilibrium=eq)
