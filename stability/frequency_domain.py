@@ -413,13 +413,17 @@ def _continued_roots(gaf: GAF, velocities, density: float, n_tracked: int, tol: 
         for _ in range(max_iter):
             if np.all(done):
                 break
-            p1, e1 = solve(k1, v, q, p0, e0, False, avoid)
+            act = np.flatnonzero(~done)          # the modes still iterating
+            p1, e1 = p0.copy(), e0.copy()
+            p1[act], e1[:, act] = solve(k1[act], v, q, p0[act], e0[:, act], False, avoid)
             f1 = p1.imag * b / v - k1
             converged = np.abs(f1) <= tol * np.maximum(k1, k_floor)
             slope = np.where(np.abs(k1 - k0) > 0, (f1 - f0) / np.where(k1 != k0, k1 - k0, 1.0), -1.0)
             slope = np.where(np.abs(slope) > 1e-12, slope, -1.0)
             step = np.where(converged | done, 0.0, -f1 / slope)
-            k0, f0, p0, e0 = k1, f1, p1, e1
+            k0 = np.where(done, k0, k1)
+            f0 = np.where(done, f0, f1)
+            p0, e0 = p1, e1
             done = done | converged
             k1 = np.clip(k1 + step, lo, hi)
             stuck = ~done & (k1 == k0) & ((k1 == lo) | (k1 == hi))
