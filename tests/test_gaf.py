@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import stability
-from _aero_helpers import theodorsen
+from _aero_helpers import sears, theodorsen
 from stability.gaf import auto_reduced_frequencies
 
 SPAN, CHORD, EA = 500.0, 1.0, 0.35          # m, m, chord fraction (a = 2 EA - 1 = -0.3)
@@ -207,11 +207,19 @@ def test_gaf_files_round_trip(pazy, tmp_path, suffix):
         assert ds["q_hh"].dims == ("reduced_frequency", "force_mode", "motion_mode")
 
 
-def test_gust_column_is_sears_like_on_the_strip(strip_tables):
-    """The gust column of the strip: the steady gust GAF is the lift of an incidence w / V (the
-    pitch column's steady lift, 1 rad = 1 per unit w / V; equal to round-off, measured)."""
-    gaf = strip_tables[16]
+@pytest.mark.parametrize("k,n_chord,tol", [(0.1, 16, 0.01), (0.5, 32, 0.03)])
+def test_strip_gust_gafs_against_sears(strip_tables, k, n_chord, tol):
+    """The gust column of the strip (the gust velocity at the leading edge, convected): Sears'
+    lift 2 pi rho V b S(k) w_mid with w_mid = w e^(-ik) half a chord downstream, per dynamic
+    pressure and gust angle 4 pi b S(k) e^(-ik) on the span. Measured: 0.44 % and 3.0 % at
+    M = 16, 0.15 % and 1.5 % at M = 32 (k = 0.1, 0.5). The steady gust GAF is the lift of an
+    incidence w / V: the pitch column's (equal to round-off, measured)."""
+    gaf = strip_tables[n_chord]
     assert gaf.q_hg[0, 0].real == pytest.approx(gaf.q_hh[0, 0, 1].real, rel=1e-9)
+    assert gaf.attrs["gust_reference"] == [-EA * CHORD, 0.0, 0.0]     # the root's leading edge
+    i = int(np.flatnonzero(gaf.k == k)[0])
+    ref = SPAN * 4 * np.pi * (CHORD / 2) * sears(k) * np.exp(-1j * k)
+    assert abs(gaf.q_hg[i, 0] - ref) < tol * abs(ref), abs(gaf.q_hg[i, 0] - ref) / abs(ref)
 
 
 # ----------------------------------------------------------------------------- bad input
