@@ -73,6 +73,21 @@ def test_pazy_onset_matches_the_state_space(pazy, method, tol):
     assert res.mode_types[res.onsets[0].mode] == reference.mode_types[reference.onsets[0].mode] == "T1"
 
 
+def test_light_hale_wing_onset_matches_the_state_space():
+    """The HALE wing at 20 km (mass ratio about 11: apparent mass and unsteady aerodynamics
+    weigh far more than on the Pazy), M = 8, N = 32, 10-chord wake, 8 modes. Measured: state
+    space 28.55 m/s, 3.95 Hz; p-k, g and k 28.53 m/s, 3.96 Hz (0.07 %)."""
+    wing = stability.cases.hale(n_chord=8, n_span=32, wake_length_chords=10.0)
+    rho = stability.cases.HALE_DENSITY
+    reference = _state_space(wing, np.arange(20.0, 41.0, 4.0), rho, 8)
+    speeds = np.arange(20.0, 40.01, 0.25)
+    pk = stability.frequency_domain_flutter(wing, speeds, rho, method="pk", n_modes=8)
+    for res in (pk, *(stability.frequency_domain_flutter(None, speeds, rho, method=m, gafs=pk.gaf) for m in "gk")):
+        tol = 0.03 if res.method == "k" else 0.01
+        assert res.flutter_speed == pytest.approx(reference.flutter_speed, rel=tol)
+        assert res.flutter_frequency_hz == pytest.approx(reference.flutter_frequency_hz, rel=tol)
+
+
 def test_deformed_table_gives_the_state_space_roots(pazy):
     """About the static equilibrium of the Pazy at 5 deg and 55 m/s (tip 0.19 m up): the g-method
     roots at 55 m/s on the GAFs of that equilibrium (its load stiffness in the modal stiffness)
