@@ -3,8 +3,10 @@
 Wing models and cases; the coupled model (:class:`AeroelasticModel`, built once per wing, root
 angle and device) and the flight condition (:class:`FlightCondition`); the beam-lattice mapping,
 static aeroelastic equilibrium, the linear aeroelastic model about it (modal structure, linear
-UVLM, Krylov ROM, coupled state space) and flutter sweeps; nonlinear time-domain gust response;
-structural studies of wing beams; results as data (``to_xarray``, ``save``, :func:`load`). The
+UVLM, Krylov ROM, coupled state space) and flutter sweeps; generalised aerodynamic forces and
+frequency-domain flutter (k, p-k, g-method); the Modal Rotation Method's statics; nonlinear
+time-domain gust response; structural studies of wing beams; results as data (``to_xarray``,
+``save``, :func:`load`) and resumable maps on Dask (``flutter_map``, ``static_map``, ``gust_batch``). The
 command line (``aerowarp``) is in ``stability.cli``.
 """
 
@@ -14,10 +16,13 @@ from .controls import ControlSurface
 from .convergence import ConvergenceStudy, convergence_study
 from .exceptions import Interrupted
 from .flutter import FlutterEvent, FlutterResult, StructuralModeError, flutter_sweep
+from .frequency_domain import FrequencyDomainResult, frequency_domain_flutter, vg_table
 from .fullorder import FullOrderModes, RomError, full_order_eigenvalues
+from .gaf import GAF, ModalBasis, RogerFit, generalized_aero_forces, read_gaf
 from .mapping import StripMap
 from .maps import FlutterMap, GustBatch, StaticMap, flutter_map, gust_batch, open_map, static_map
 from .model import AeroelasticModel, FlightCondition, ModelMismatchError
+from .mrm import ModalRotationEquilibrium, modal_rotation_equilibrium, modal_rotation_flutter
 from .results import FrequencyResponse, load
 from .settings import CouplingSettings, LinearSettings, StaticSettings
 from .static import (AeroelasticConvergenceError, StaticEquilibrium, StaticSweep, section_incidence_deg,
@@ -30,11 +35,13 @@ from .wing import WingModel
 __all__ = [
     "AeroelasticConvergenceError", "AeroelasticModel", "AeroelasticStepper", "BendingTest", "Checkpoint",
     "CheckpointError", "ControlSurface", "ConvergenceStudy", "CouplingSettings", "DeformedModes",
-    "FlightCondition", "FlutterEvent", "FlutterMap", "FlutterResult", "FrequencyResponse", "FullOrderModes",
-    "GustBatch", "Interrupted", "LinearModel", "LinearSettings", "ModelMismatchError", "RomError",
-    "StaticEquilibrium", "StaticMap", "StaticSettings", "StaticSweep", "StepResult", "StripMap",
-    "StructuralModeError", "TimeHistory", "TorsionTest", "WingModel", "bending_test", "cases",
-    "convergence_study", "deformed_modes", "flutter_map", "flutter_sweep", "full_order_eigenvalues", "gust_batch",
-    "gust_response", "linear_model", "linear_system", "load", "open_map", "section_incidence_deg",
-    "solve_equilibrium", "static_equilibrium", "static_map", "static_sweep", "torsion_test"
+    "FlightCondition", "FlutterEvent", "FlutterMap", "FlutterResult", "FrequencyDomainResult",
+    "FrequencyResponse", "FullOrderModes", "GAF", "GustBatch", "Interrupted", "LinearModel", "LinearSettings",
+    "ModalBasis", "ModalRotationEquilibrium", "ModelMismatchError", "RogerFit", "RomError", "StaticEquilibrium",
+    "StaticMap", "StaticSettings", "StaticSweep", "StepResult", "StripMap", "StructuralModeError", "TimeHistory",
+    "TorsionTest", "WingModel", "bending_test", "cases", "convergence_study", "deformed_modes", "flutter_map",
+    "flutter_sweep", "frequency_domain_flutter", "full_order_eigenvalues", "generalized_aero_forces",
+    "gust_batch", "gust_response", "linear_model", "linear_system", "load", "modal_rotation_equilibrium",
+    "modal_rotation_flutter", "open_map", "read_gaf", "section_incidence_deg", "solve_equilibrium",
+    "static_equilibrium", "static_map", "static_sweep", "torsion_test", "vg_table"
 ]
