@@ -157,7 +157,13 @@ class _Store:
         return list(self._meta["wings"])
 
     def keys(self, wing: str) -> list:
-        """The task keys of ``wing``: its root angles (deg), or its gusts' names."""
+        """The task keys of ``wing``: its root angles (deg), or its gusts' names.
+
+        Parameters
+        ----------
+        wing : str
+            The wing's name in the map.
+        """
         raise NotImplementedError
 
     def _path(self, wing: str, key, suffix: str) -> pathlib.Path:
@@ -228,6 +234,13 @@ class _AngleMap(_Store):
     or a dict of each wing's)."""
 
     def keys(self, wing: str) -> list:
+        """The root angles of ``wing``'s tasks, deg, in the order they were given.
+
+        Parameters
+        ----------
+        wing : str
+            The wing's name in the map.
+        """
         angles = self._meta["angles"]
         return [float(a) for a in (angles[wing] if isinstance(angles, dict) else angles)]
 
@@ -237,7 +250,13 @@ class _AngleMap(_Store):
         return np.array(sorted({a for w in self.wings for a in self.keys(w)}), dtype=float)
 
     def angles_of(self, wing: str) -> np.ndarray:
-        """The root angles of ``wing``'s tasks, deg."""
+        """The root angles of ``wing``'s tasks, deg.
+
+        Parameters
+        ----------
+        wing : str
+            The wing's name in the map.
+        """
         return np.asarray(self.keys(wing), dtype=float)
 
     def _status_grid(self) -> np.ndarray:
@@ -394,6 +413,11 @@ class StaticMap(_AngleMap):
     def plot(self, ax=None):
         """Tip vertical displacement against speed, one line per wing and root angle.
 
+        Parameters
+        ----------
+        ax : matplotlib Axes or None
+            Where to draw (default a new figure).
+
         Returns
         -------
         matplotlib.figure.Figure
@@ -427,6 +451,13 @@ class GustBatch(_Store):
     KIND = "gust_batch"
 
     def keys(self, wing: str) -> list:
+        """The gusts' names (the same for every wing).
+
+        Parameters
+        ----------
+        wing : str
+            The wing's name in the map.
+        """
         return list(self._meta["gusts"])
 
     @property
@@ -466,6 +497,11 @@ class GustBatch(_Store):
     def plot(self, ax=None):
         """The tip's vertical displacement from its first sample against time, one line per wing
         and gust.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes or None
+            Where to draw (default a new figure).
 
         Returns
         -------

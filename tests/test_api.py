@@ -223,6 +223,12 @@ def _small_wing():
     return stability.cases.goland(n_elements=2, n_chord=2, n_span=4)
 
 
+def _gust():
+    import aerowarp
+
+    return aerowarp.OneMinusCosineGust(length=1.0, amplitude=0.1)
+
+
 def _kwargs_calls() -> dict:
     """How each public callable with **kwargs is called with minimal valid arguments and a
     bogus keyword; every one of them must be here. The solvers check their keywords against
@@ -265,6 +271,13 @@ def _kwargs_calls() -> dict:
         "stability.flutter_map":
             lambda: stability.flutter_map(_small_wing(), [1.0], [10.0, 20.0], client="serial",
                                           store=Path(tempfile.mkdtemp()) / "map.zarr", **bogus),
+        "stability.static_map":
+            lambda: stability.static_map(_small_wing(), [1.0], [10.0, 20.0], client="serial",
+                                         store=Path(tempfile.mkdtemp()) / "map.zarr", **bogus),
+        "stability.gust_batch":
+            lambda: stability.gust_batch(_small_wing(), {"g": _gust()},
+                                         10.0, 1.225, 1.0, 0.01, client="serial",
+                                         store=Path(tempfile.mkdtemp()) / "map.zarr", **bogus),
     }
 
 
