@@ -228,6 +228,26 @@ class _Store:
     def _describe(self, dataset) -> str:
         return "done"
 
+    @staticmethod
+    def _axes(ax):
+        """``ax``, or the axes of a new figure for a plot of lines."""
+        if ax is None:
+            import matplotlib.pyplot as plt
+
+            _, ax = plt.subplots(figsize=(7, 4.5))
+        return ax
+
+    @staticmethod
+    def _finish(ax, xlabel: str, ylabel: str):
+        """Labels, grid and legend of a plot of lines; returns its figure."""
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+        ax.figure.tight_layout()
+        return ax.figure
+
 
 class _AngleMap(_Store):
     """A map whose tasks are root angles, deg (``map.json``'s ``angles``: a list for every wing,
@@ -411,33 +431,21 @@ class StaticMap(_AngleMap):
         return xr.Dataset(data, coords, attrs=attrs_of(kind=self.KIND, **self._settings()))
 
     def plot(self, ax=None):
-        """Tip vertical displacement against speed, one line per wing and root angle.
+        """Tip vertical displacement against speed, one line per wing and root angle; returns the
+        figure.
 
         Parameters
         ----------
         ax : matplotlib Axes or None
             Where to draw (default a new figure).
-
-        Returns
-        -------
-        matplotlib.figure.Figure
         """
-        import matplotlib.pyplot as plt
-
-        if ax is None:
-            _, ax = plt.subplots(figsize=(7, 4.5))
+        ax = self._axes(ax)
         ds = self.to_xarray()
         for w in self.wings:
             for a in self.angles_of(w):
                 z = ds["tip_displacement"].sel(wing=w, alpha=a, axis="z").values
                 ax.plot(ds["velocity"].values, z, "o-", ms=3, label=f"{w}, {a:g} deg")
-        ax.set_xlabel("free-stream speed (m/s)")
-        ax.set_ylabel("tip vertical displacement (m)")
-        ax.grid(True, alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
-        ax.figure.tight_layout()
-        return ax.figure
+        return self._finish(ax, "free-stream speed (m/s)", "tip vertical displacement (m)")
 
     def _describe(self, dataset) -> str:
         v, z = dataset["velocity"].values, dataset["tip_displacement"].values[:, 2]
@@ -496,21 +504,14 @@ class GustBatch(_Store):
 
     def plot(self, ax=None):
         """The tip's vertical displacement from its first sample against time, one line per wing
-        and gust.
+        and gust; returns the figure.
 
         Parameters
         ----------
         ax : matplotlib Axes or None
             Where to draw (default a new figure).
-
-        Returns
-        -------
-        matplotlib.figure.Figure
         """
-        import matplotlib.pyplot as plt
-
-        if ax is None:
-            _, ax = plt.subplots(figsize=(7, 4.5))
+        ax = self._axes(ax)
         for w in self.wings:
             for g in self.gusts:
                 if self.status(w, g) != "done":
@@ -518,13 +519,7 @@ class GustBatch(_Store):
                 ds = self.result(w, g)
                 z = ds["tip_displacement"].values[:, 2]
                 ax.plot(ds["time"].values, 1e3 * (z - z[0]), label=f"{w}, {g}")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("tip vertical displacement change (mm)")
-        ax.grid(True, alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
-        ax.figure.tight_layout()
-        return ax.figure
+        return self._finish(ax, "time (s)", "tip vertical displacement change (mm)")
 
     def _describe(self, dataset) -> str:
         z = dataset["tip_displacement"].values[:, 2]
