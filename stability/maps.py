@@ -644,8 +644,8 @@ def local_client(workers: int | None = None):
     """
     from dask.distributed import Client, LocalCluster
 
-    n = workers or _cores()
-    if not isinstance(n, (int, np.integer)) or n < 1:
+    n = _cores() if workers is None else workers
+    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     env = {"AEROWARP_CPU_THREADS": str(max(1, _cores() // n))}
     with LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True, dashboard_address=None,

@@ -226,3 +226,17 @@ def test_a_map_survives_a_killed_worker(wing, serial_map, tmp_path):
     assert result.complete and not result.errors
     for alpha in ANGLES:      # the serial map's angles, computed again here: the same, bit for bit
         xr.testing.assert_identical(result.result(wing.name, alpha), serial_map.result(wing.name, alpha))
+
+
+@pytest.mark.slow
+def test_a_local_clients_workers_share_the_cores():
+    pytest.importorskip("dask.distributed")
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    with stability.maps.local_client(2) as client:
+        threads = client.run(lambda: (os.environ.get("AEROWARP_CPU_THREADS"), aerowarp.cpu_threads()))
+    assert len(threads) == 2
+    # workers x Warp CPU threads = cores (one thread each on a 2-core machine)
+    assert all(int(env) == got == max(1, cores // 2) for env, got in threads.values())
+    with pytest.raises(ValueError, match="workers must be a positive integer"):
+        with stability.maps.local_client(0):
+            pass
