@@ -648,7 +648,7 @@ def local_client(workers: int | None = None):
     if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     env = {"AEROWARP_CPU_THREADS": str(max(1, _cores() // n))}
-    with LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True, dashboard_address=":0",  # any free port
                       env=env) as cluster, Client(cluster) as client:
         yield client
 

@@ -201,7 +201,7 @@ def test_a_map_survives_a_killed_worker(wing, serial_map, tmp_path):
     angles = [0.0, 1.0, 0.5, 1.5]
     store = tmp_path / "killed.zarr"
     killed = []
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
 
         def kill_a_busy_worker():
