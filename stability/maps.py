@@ -31,6 +31,7 @@ import pathlib
 import shutil
 import signal
 import traceback
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -206,6 +207,12 @@ class _Store:
         """{(wing, key): the error's text} of the failed tasks."""
         return {(w, k): self._path(w, k, ".error.txt").read_text()
                 for w in self.wings for k in self.keys(w) if self.status(w, k) == "failed"}
+
+    @property
+    def warnings(self) -> dict:
+        """{(wing, key): the warnings' text} of the tasks that raised any (one a line)."""
+        return {(w, k): self._path(w, k, ".warnings.txt").read_text()
+                for w in self.wings for k in self.keys(w) if self._path(w, k, ".warnings.txt").exists()}
 
     @property
     def complete(self) -> bool:
@@ -588,11 +595,35 @@ def _gust_task(wing, gust, velocity: float, density: float, alpha: float, durati
         return None, traceback.format_exc()
 
 
-def _write(store: pathlib.Path, wing: str, key, dataset, error) -> None:
-    """A task's result into the store by an atomic rename (a consistent store whenever it stops)."""
+def _recorded(function, *args):
+    """``function(*args)`` (a task: ``(dataset, error)``) with the warnings it raised, as
+    ``(dataset, error, [(category, message), ...])``, each message once: a worker's warnings
+    reach the caller of the map (and the store) instead of the worker's stderr."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        dataset, error = function(*args)
+    seen = {}
+    for w in caught:
+        seen.setdefault(str(w.message), w.category)
+    return dataset, error, [(category, message) for message, category in seen.items()]
+
+
+def _write(store: pathlib.Path, wing: str, key, dataset, error, raised=()) -> None:
+    """A task's result into the store by an atomic rename (a consistent store whenever it stops),
+    and the warnings it ``raised`` beside it (``<task>.warnings.txt``), issued again here."""
     folder = store / wing
     folder.mkdir(parents=True, exist_ok=True)
     name = _task_name(key)
+    label = f"{key:g} deg" if not isinstance(key, str) else key
+    for category, message in raised:
+        warnings.warn(f"{wing}, {label}: {message}", category, stacklevel=4)
+    notes = folder / f"{name}.warnings.txt"
+    if raised:
+        partial = folder / f".{name}.warnings.partial"
+        partial.write_text("".join(f"{category.__name__}: {message}\n" for category, message in raised))
+        os.replace(partial, notes)
+    else:
+        notes.unlink(missing_ok=True)
     if dataset is not None:
         partial = folder / f".{name}.partial.zarr"
         if partial.exists():
@@ -702,23 +733,23 @@ def _run(cls, store: pathlib.Path, meta: dict, tasks: list, client, workers, pro
         with _sigterm_as_interrupt(), _executor(client, workers) as runner:
             if runner == "serial":
                 for wing, key, function, args in todo:
-                    _write(store, wing, key, *function(*args))
+                    _write(store, wing, key, *_recorded(function, *args))
                     computed += 1
                     bar.update()
             else:
                 from dask.distributed import as_completed
 
-                futures = {runner.submit(function, *args, pure=False,
+                futures = {runner.submit(_recorded, function, *args, pure=False,
                                          key=f"{cls.KIND}-{wing}-{_task_name(key)}-{os.getpid()}"): (wing, key)
                            for wing, key, function, args in todo}
                 try:
                     for future in as_completed(futures):
                         wing, key = futures[future]
                         try:
-                            dataset, error = future.result()
+                            outcome = future.result()
                         except Exception:           # the task could not run (its workers kept dying)
-                            dataset, error = None, traceback.format_exc()
-                        _write(store, wing, key, dataset, error)
+                            outcome = None, traceback.format_exc(), []
+                        _write(store, wing, key, *outcome)
                         computed += 1
                         bar.update()
                 finally:

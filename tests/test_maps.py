@@ -9,6 +9,7 @@ import os
 import signal
 import threading
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -86,11 +87,14 @@ def test_a_failing_task_is_recorded_and_the_others_go_on(wing, tmp_path, monkeyp
     def fails_at_one_degree(*args, alpha_deg=None, **kwargs):
         if alpha_deg == 1.0:
             raise RuntimeError("static solve diverged (a test's failure)")
+        warnings.warn("a doubtful damping (a test's warning)", UserWarning)
         return sweep(*args, alpha_deg=alpha_deg, **kwargs)
 
     monkeypatch.setattr(stability.flutter, "flutter_sweep", fails_at_one_degree)
     store = tmp_path / "failing.zarr"
-    result = stability.flutter_map(wing, ANGLES, SPEEDS, store=store, client="serial", **OPTIONS)
+    with pytest.warns(UserWarning, match=r"\(skin on\), 0 deg: a doubtful damping"):     # issued again by the map
+        result = stability.flutter_map(wing, ANGLES, SPEEDS, store=store, client="serial", **OPTIONS)
+    assert result.warnings == {(wing.name, 0.0): "UserWarning: a doubtful damping (a test's warning)\n"}
     assert [result.status(wing.name, a) for a in ANGLES] == ["done", "failed"]
     assert "static solve diverged" in result.errors[(wing.name, 1.0)]
     assert list(stability.load(store)["status"].sel(wing=wing.name).values) == ["done", "failed"]
