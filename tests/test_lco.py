@@ -1,0 +1,322 @@
+"""Limit-cycle sweeps (stability.lco): the cycle detector on synthetic signals with exact answers,
+the classification rules, the sweep's continuation, bisection and hysteresis bookkeeping (on a
+stand-in for the time march), the decay and growth of the nonlinear march against the linear
+eigenvalues, a resumed sweep against an uninterrupted one, save/load, bad input and the CLI.
+
+The time marches run the Pazy wing at M = 4, N = 15 with a 2-chord wake at 0 deg (the undeformed
+equilibrium, about which ``linear_model(deformed=False)`` is the exact linearisation): on that
+lattice the linear onset is at 42.53 m/s, 40.39 Hz (``flutter_sweep``, deformed=False, 2 m/s
+steps), and below it the least-damped mode is the flutter mode itself at about -0.5 1/s.
+"""
+
+import numpy as np
+import pytest
+
+import stability
+from stability.exceptions import Interrupted
+from stability.timedomain import Checkpoint
+from stability import lco as lco_module
+from stability.lco import (LCOHysteresis, LCOResult, LCOSettings, classify, find_cycles, fitted_rate,
+                           lco_sweep, lco_transitions)
+
+F, N_PER = 40.0, 50            # synthetic signals: 40 Hz, 50 samples a period (commensurate:
+DT = 1.0 / (F * N_PER)         # every cycle holds the same sample phases, so the answers are exact)
+
+
+def _sine(rate, mean=0.01, amp=1e-3, duration=1.0):
+    t = np.arange(0.0, duration, DT)
+    return t, mean + amp * np.exp(rate * t) * np.sin(2 * np.pi * F * t + 0.3)
+
+
+# ------------------------------------------------------------------ the cycle detector
+def test_constant_amplitude_sine_is_an_lco_with_exact_amplitude_mean_and_frequency():
+    t, z = _sine(0.0)
+    c = find_cycles(t, z)
+    assert len(c) == 38                              # 40 periods, less the partial ones at the ends
+    # the fit holds the sine exactly: round-off only
+    np.testing.assert_allclose(c.period, 1 / F, rtol=1e-12)
+    np.testing.assert_allclose(c.amplitude, 1e-3, rtol=1e-11)
+    np.testing.assert_allclose(c.mean, 0.01, rtol=1e-11)
+    # the samples straddle the peaks: within half a sample's phase of them
+    assert np.all(c.peak_to_peak <= 2e-3 * (1 + 1e-12)) and np.all(c.peak_to_peak >= 2e-3 * np.cos(np.pi / N_PER))
+    verdict, first = classify(c, LCOSettings())
+    assert verdict == "lco" and first == len(c) - LCOSettings().n_cycles
+    assert abs(fitted_rate(c, first)[0]) < 1e-9
+
+
+def test_decaying_sine_decays_at_its_exact_rate():
+    t, z = _sine(-2.0)
+    c = find_cycles(t, z)
+    # each cycle is the one before scaled by exp(-2 / 40): the ratio, so the rate, is exact
+    np.testing.assert_allclose(c.growth_rate, -2.0, rtol=1e-9)
+    rate, error = fitted_rate(c)
+    assert rate == pytest.approx(-2.0, rel=1e-9) and error < 1e-9
+    np.testing.assert_allclose(c.period, 1 / F, rtol=1e-12)
+    assert classify(c, LCOSettings())[0] == "decays"            # a steady exponential decay, settled
+
+
+def test_growing_sine_is_unsettled_until_the_time_limit_then_grows():
+    t, z = _sine(3.0)
+    c = find_cycles(t, z)
+    assert fitted_rate(c)[0] == pytest.approx(3.0, rel=1e-9)
+    assert classify(c, LCOSettings()) == (None, -1)
+    assert classify(c, LCOSettings(), final=True)[0] == "grows"
+
+
+def test_other_signals_are_fitted_in_the_same_cycles():
+    t, z = _sine(0.0)
+    other = 0.5 + 2e-2 * np.cos(2 * np.pi * F * t)              # same frequency, other phase and size
+    c = find_cycles(t, z, others=np.vstack([other, 3 * z]))
+    np.testing.assert_allclose(c.other_amplitude[:, 0], 2e-2, rtol=1e-11)
+    np.testing.assert_allclose(c.other_mean[:, 0], 0.5, rtol=1e-12)
+    np.testing.assert_allclose(c.other_amplitude[:, 1], 3e-3, rtol=1e-11)
+
+
+def test_a_slow_drift_stays_out_of_the_amplitude():
+    """A 40 Hz sine on a parabola (a slower mode's swing over the record, its slope up to 12 % of
+    the sine's): the quadratic running mean takes the parabola exactly, but the drift moves the
+    midline crossings and so each cycle's period, by up to 5e-5 of it, and the amplitude is
+    fitted at that frequency: 9.1e-5 off at most (2e-4 allowed)."""
+    t, z = _sine(0.0)
+    c = find_cycles(t, z + 0.03 * (t - 0.5) ** 2)
+    np.testing.assert_allclose(c.period, 1 / F, rtol=1e-4)
+    np.testing.assert_allclose(c.amplitude, 1e-3, rtol=2e-4)
+
+
+def test_small_wiggles_are_not_cycles():
+    t = np.arange(0.0, 1.0, DT)
+    z = 1e-3 * np.sin(2 * np.pi * F * t) + 1e-12 * np.sin(2 * np.pi * 700 * t)
+    c = find_cycles(t, z, min_swing=1e-6)
+    np.testing.assert_allclose(c.period, 1 / F, rtol=1e-6)
+
+
+def test_no_oscillation_decays_at_the_time_limit():
+    t = np.arange(0.0, 0.1, DT)
+    c = find_cycles(t, np.exp(-t))
+    assert len(c) == 0
+    assert classify(c, LCOSettings(), final=True)[0] == "decays"
+    assert classify(c, LCOSettings()) == (None, -1)
+
+
+def test_transitions_are_where_the_response_leaves_or_enters_decays():
+    tr = lco_transitions([40, 42, 44, 46, 48], ["decays", "decays", "grows", "lco", "decays"], "up")
+    assert [(t.kind, t.bracket, t.speed) for t in tr] == [("onset", (42.0, 44.0), 43.0),
+                                                          ("offset", (46.0, 48.0), 47.0)]
+    down = lco_transitions([48, 46, 44], ["lco", "lco", "decays"], "down")
+    assert [(t.kind, t.bracket) for t in down] == [("offset", (44.0, 46.0))]
+
+
+# ------------------------------------------------------------------ the sweep's bookkeeping (a stand-in march)
+def _fake_march(calls):
+    """A stand-in for one speed's march with a hysteresis: from rest the wing starts oscillating
+    above 44.6 m/s, from a limit cycle it keeps it down to 42.2 m/s. Its final "state" is a
+    Checkpoint of empty arrays whose ``omega`` says whether it oscillates."""
+
+    def run(model, speed, density, coupling, settings, start, perturb, bar=None):
+        was = None if start is None else start.omega == 1.0
+        calls.append((speed, perturb, was))
+        threshold = 42.2 if was else 44.6
+        on = speed > threshold
+        n_node = model.beam.n_nodes
+        values = dict(response="lco" if on else "decays", settled=True, half_amplitude_m=0.01 * on,
+                      peak_to_peak_m=0.02 * on, twist_amplitude_deg=1.0 * on, frequency_hz=40.0,
+                      growth_rate=0.0 if on else -1.0, mean_tip_z_m=0.1, static_tip_z_m=0.1, settling_time_s=0.5,
+                      duration_s=0.5, n_cycles=20, steps=100, mean_displacement=np.full((n_node, 3), speed))
+        e = np.zeros(0)
+        final = Checkpoint(0, 0.0, e, e, e, e, e, np.zeros((2, 2, 3)), np.zeros((3, 2, 3)), np.zeros((2, 1)),
+                           np.zeros((2, 1)), 0, 1.0 if on else 0.0)
+        return lco_module._Point(values, final, ())
+
+    return run
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    return stability.cases.pazy(n_chord=4, n_span=15, wake_length_chords=2.0)
+
+
+def test_both_ways_hysteresis_with_bisection(tiny, monkeypatch, tmp_path):
+    calls = []
+    monkeypatch.setattr(lco_module, "_run_point", _fake_march(calls))
+    res = lco_sweep(tiny, [40, 42, 44, 46, 48], 1.225, 0.0, "both", refine=0.25, linear_onset=42.5)
+    assert isinstance(res, LCOHysteresis)
+    assert list(res.up.speeds) == [40, 42, 44, 46, 48] and list(res.down.speeds) == [48, 46, 44, 42, 40]
+    # the down sweep starts from the up sweep's last state, its first point shared
+    assert res.down.response[0] == res.up.response[-1] == "lco"
+    assert list(res.up.response) == ["decays"] * 3 + ["lco"] * 2
+    assert list(res.down.response) == ["lco"] * 3 + ["decays"] * 2
+    (up,), (down,) = res.up.transitions, res.down.transitions
+    assert up.kind == "onset" and up.bracket[0] < 44.6 <= up.bracket[1] and np.ptp(up.bracket) <= 0.25
+    assert down.kind == "offset" and down.bracket[0] < 42.2 <= down.bracket[1] and np.ptp(down.bracket) <= 0.25
+    assert len(up.probes) == 3 and len(down.probes) == 3          # 2 m/s halved to 0.25 m/s
+    # a speed after a decayed one is perturbed again; after an oscillating one it is not
+    assert calls[0] == (40, True, None) and calls[1] == (42, True, False)
+    assert (46, False, True) in calls
+    ds = res.to_xarray()
+    assert ds.sizes["direction"] == 2 and ds.sizes["speed"] == 5
+    assert list(ds["response"].sel(direction="down").values) == ["decays"] * 2 + ["lco"] * 3   # ascending speed
+    assert ds["half_amplitude"].attrs["units"] == "m"
+    path = res.save(tmp_path / "both.nc")
+    back = stability.load(path)
+    np.testing.assert_array_equal(back["half_amplitude"].values, ds["half_amplitude"].values)
+    assert list(back["response"].sel(direction="up").values) == list(res.up.response)
+    ax = res.plot()
+    assert ax.get_xlabel() == "speed (m/s)"
+    import matplotlib.pyplot as plt
+
+    plt.close(ax.figure)
+
+
+def test_interrupted_fake_sweep_keeps_the_finished_speeds(tiny, monkeypatch):
+    calls = []
+    fake = _fake_march(calls)
+
+    def stop_at_44(model, speed, *args, **kw):
+        if speed == 44:
+            raise KeyboardInterrupt
+        return fake(model, speed, *args, **kw)
+
+    monkeypatch.setattr(lco_module, "_run_point", stop_at_44)
+    with pytest.raises(Interrupted, match="44 m/s") as err:
+        lco_sweep(tiny, [40, 42, 44], 1.225, 0.0)
+    assert isinstance(err.value.partial, LCOResult) and list(err.value.partial.speeds) == [40, 42]
+
+
+# ------------------------------------------------------------------ bad input
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(direction="sideways"), ValueError, "direction"),
+    (dict(speeds=[40, -1]), ValueError, "speeds"),
+    (dict(speeds=[[40, 41]]), ValueError, "speeds"),
+    (dict(speeds=[]), ValueError, "speeds"),
+    (dict(speeds=[40, 40]), ValueError, "distinct"),
+    (dict(density=0.0), ValueError, "density"),
+    (dict(refine=-1.0), ValueError, "refine"),
+    (dict(n_cycles=1), ValueError, "n_cycles"),
+    (dict(signal="pitch"), ValueError, "signal"),
+    (dict(amplitude_tol=0.0), ValueError, "amplitude_tol"),
+    (dict(decay_fraction=1.5), ValueError, "decay_fraction"),
+    (dict(dt=1.0), ValueError, "dt"),
+    (dict(wake_chords=3.0), TypeError, "wake_chords"),
+    (dict(settings={"n_cycles": 3}), TypeError, "LCOSettings"),
+])
+def test_bad_input_is_named(tiny, kwargs, error, match):
+    args = dict(speeds=[40.0, 41.0], density=1.225, alpha_deg=0.0)
+    args.update(kwargs)
+    with pytest.raises(error, match=match):
+        lco_sweep(tiny, **args)
+
+
+def test_a_store_of_another_sweep_is_refused(tiny, monkeypatch, tmp_path):
+    monkeypatch.setattr(lco_module, "_run_point", _fake_march([]))
+    lco_sweep(tiny, [40, 42], 1.225, 0.0, store=tmp_path / "s")
+    with pytest.raises(ValueError, match="density"):
+        lco_sweep(tiny, [40, 42], 1.0, 0.0, store=tmp_path / "s")
+    with pytest.raises(ValueError, match="44 m/s"):
+        lco_sweep(tiny, [40, 44], 1.225, 0.0, store=tmp_path / "s")
+
+
+# ------------------------------------------------------------------ the CLI (on the stand-in march)
+def test_cli_writes_the_table_data_and_plot(monkeypatch, tmp_path, capsys):
+    from stability.cli._args import Parser
+    from stability.cli.lco import add_lco_parser, run_lco
+
+    monkeypatch.setattr(lco_module, "_run_point", _fake_march([]))
+    parser = Parser(prog="aerowarp")
+    add_lco_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["lco", "--alpha", "0", "--speeds", "43", "46", "1", "--direction", "both",
+                              "--n-chord", "4", "--n-span", "15", "--wake-chords", "2", "--no-progress",
+                              "--out", str(tmp_path)])
+    res = run_lco(args)
+    assert isinstance(res, LCOHysteresis)
+    for name in ("lco.csv", "lco.nc", "lco_hysteresis.png"):
+        assert (tmp_path / name).is_file()
+    assert "onset at 44.50 m/s" in capsys.readouterr().out
+    assert stability.load(tmp_path / "lco.nc").attrs["kind"] == "lco_hysteresis"
+
+
+# ------------------------------------------------------------------ the nonlinear march
+@pytest.fixture(scope="module")
+def below_and_above(tiny):
+    """36 m/s (below the onset, from the equilibrium and the 6-chord gust) then 46 m/s (above it,
+    from the decayed state perturbed again): about 1 minute on 2 cores."""
+    return lco_sweep(tiny, [36.0, 46.0], 1.225, 0.0, max_time=0.8)
+
+
+def _least_damped(wing, speed):
+    lam = stability.linear_model(wing, speed, 1.225, 0.0, deformed=False).system.eigenvalues
+    lam = lam[np.isfinite(lam) & (lam.imag > 1) & (lam.imag < 2 * np.pi * 100) & (np.abs(lam.real) > 1e-3)]
+    return lam[np.argmax(lam.real)]
+
+
+@pytest.mark.slow
+def test_below_the_onset_the_perturbation_decays_at_the_least_damped_rate(tiny, below_and_above):
+    """36 m/s: the linear model's least-damped eigenvalue is -0.4765 + 259.07i 1/s (41.23 Hz, the
+    flutter mode). The march's tip twist, fitted over its last 16 cycles once their fitted rate
+    is steady (standard error within 5 %), decays at -0.474 1/s (0.5 % off; the 5 % of the
+    issue) at 41.2 Hz."""
+    lam = _least_damped(tiny, 36.0)
+    assert lam.real == pytest.approx(-0.4765, rel=1e-3)
+    res = below_and_above
+    assert res.response[0] == "decays" and res.settled[0]
+    assert res.growth_rate[0] == pytest.approx(lam.real, rel=0.05)
+    assert res.frequency_hz[0] == pytest.approx(lam.imag / (2 * np.pi), rel=0.01)
+    assert res.half_amplitude_m[0] == 0.0 and res.start[0] == "perturbed"
+    assert res.settling_time_s[0] < 0.8
+
+
+@pytest.mark.slow
+def test_above_the_onset_the_oscillation_grows_at_the_flutter_frequency(tiny, below_and_above):
+    """46 m/s, 3.5 m/s above the linear onset (42.53 m/s, 40.39 Hz): the march grows at the
+    unstable eigenvalue's frequency (within 0.5 %) and within 2 % of the flutter frequency, its
+    rate within 10 % of the eigenvalue's real part (the fit over the 0.8 s record mixes in the
+    start's transient)."""
+    lam = _least_damped(tiny, 46.0)
+    assert lam.real > 0
+    res = below_and_above
+    assert res.response[1] == "grows" and not res.settled[1]
+    assert res.start[1] == "perturbed"
+    assert res.frequency_hz[1] == pytest.approx(lam.imag / (2 * np.pi), rel=5e-3)
+    assert res.frequency_hz[1] == pytest.approx(40.39, rel=0.02)
+    assert res.growth_rate[1] == pytest.approx(lam.real, rel=0.10)
+    assert res.transitions[0].kind == "onset" and res.transitions[0].bracket == (36.0, 46.0)
+
+
+@pytest.mark.slow
+def test_result_saves_and_loads(below_and_above, tmp_path):
+    res = below_and_above
+    ds = res.to_xarray()
+    assert set(ds["mean_displacement"].dims) == {"speed", "node", "axis"}
+    assert ds["frequency"].attrs["units"] == "Hz" and ds["speed"].attrs["units"] == "m/s"
+    back = stability.load(res.save(tmp_path / "lco.nc"))
+    for name in ("half_amplitude", "growth_rate", "frequency", "mean_displacement", "settling_time"):
+        np.testing.assert_array_equal(back[name].values, ds[name].values)
+    assert list(back["response"].values) == ["decays", "grows"]
+    assert back.attrs["direction"] == "up" and back.attrs["alpha_deg"] == 0.0
+
+
+def test_resumed_sweep_repeats_the_uninterrupted_one(tiny, monkeypatch, tmp_path):
+    """Two speeds of 0.05 s each (76 and 80 steps): Ctrl-C during the second leaves the first in
+    the store; the same call resumes from its final state and gives the second speed's record as
+    the uninterrupted sweep does (to 1e-10; on the CPU bit for bit)."""
+    speeds, opts = [38.0, 40.0], dict(max_time=0.05, min_cycles=3, n_cycles=2)
+    straight = lco_sweep(tiny, speeds, 1.225, 0.0, **opts)
+    real = lco_module._run_point
+
+    def stop_second(model, speed, *args, **kw):
+        if speed == 40.0:
+            raise KeyboardInterrupt
+        return real(model, speed, *args, **kw)
+
+    monkeypatch.setattr(lco_module, "_run_point", stop_second)
+    with pytest.raises(Interrupted) as err:
+        lco_sweep(tiny, speeds, 1.225, 0.0, store=tmp_path / "run", **opts)
+    assert list(err.value.partial.speeds) == [38.0]
+    monkeypatch.setattr(lco_module, "_run_point", real)
+    resumed = lco_sweep(tiny, speeds, 1.225, 0.0, store=tmp_path / "run", **opts)
+    assert resumed.histories[0] == () and len(resumed.histories[1]) == 3      # the first from the store
+    assert list(resumed.response) == list(straight.response)
+    for name in ("half_amplitude_m", "twist_amplitude_deg", "frequency_hz", "growth_rate", "mean_tip_z_m",
+                 "mean_displacement", "duration_s"):
+        np.testing.assert_allclose(getattr(resumed, name), getattr(straight, name), rtol=1e-10, atol=1e-14,
+                                   err_msg=name)
+    np.testing.assert_allclose(resumed.histories[1][1], straight.histories[1][1], rtol=1e-10, atol=1e-14)
