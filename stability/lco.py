@@ -1008,13 +1008,17 @@ def lco_sweep(
                 points.append(p)
                 if st is not None:
                     st.add(k, float(order[k]), p)
+            transitions = lco_transitions(order, [p.values["response"] for p in points], name)
+            refined = []
+            for t in transitions:
+                refined.append(t if refine is None else
+                               _refine(model, float(density), coupling, settings, order, points, t, refine, bar))
         except KeyboardInterrupt as err:
-            raise _Stop(name, order[len(points)], _result(order[:len(points)], points, name, [])) from err
-        transitions = lco_transitions(order, [p.values["response"] for p in points], name)
-        if refine is not None:
-            transitions = [_refine(model, float(density), coupling, settings, order, points, t, refine, bar)
-                           for t in transitions]
-        return points, _result(order, points, name, transitions)
+            done = order[:len(points)]
+            where = order[len(points)] if len(points) < len(order) else transitions[len(refined)].speed
+            partial = lco_transitions(done, [p.values["response"] for p in points], name)
+            raise _Stop(name, where, _result(done, points, name, refined + partial[len(refined):])) from err
+        return points, _result(order, points, name, refined)
 
     def _result(order, points, name, transitions):
         n_node = model.beam.n_nodes

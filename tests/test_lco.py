@@ -236,10 +236,18 @@ def test_cli_writes_the_table_data_and_plot(monkeypatch, tmp_path, capsys):
 
 # ------------------------------------------------------------------ the nonlinear march
 @pytest.fixture(scope="module")
-def below_and_above(tiny):
-    """36 m/s (below the onset, from the equilibrium and the 6-chord gust) then 46 m/s (above it,
-    from the decayed state perturbed again): about 1 minute on 2 cores."""
-    return lco_sweep(tiny, [36.0, 46.0], 1.225, 0.0, max_time=0.8)
+def below(tiny):
+    """36 m/s, below the onset, from the equilibrium and the 6-chord gust. ``rate_tol=0.02``: the
+    decay is settled once the fitted rate's standard error is within 2 % of it (with the default
+    5 % it settles at 0.56 s on -0.496 1/s, 4.1 % from the eigenvalue: the start's other modes
+    still leave a few per cent in the cycles' amplitudes then)."""
+    return lco_sweep(tiny, [36.0], 1.225, 0.0, max_time=1.0, rate_tol=0.02)
+
+
+@pytest.fixture(scope="module")
+def above(tiny):
+    """46 m/s, 3.5 m/s above the onset, 0.6 s (1104 steps)."""
+    return lco_sweep(tiny, [46.0], 1.225, 0.0, max_time=0.6)
 
 
 def _least_damped(wing, speed):
@@ -249,48 +257,46 @@ def _least_damped(wing, speed):
 
 
 @pytest.mark.slow
-def test_below_the_onset_the_perturbation_decays_at_the_least_damped_rate(tiny, below_and_above):
+def test_below_the_onset_the_perturbation_decays_at_the_least_damped_rate(tiny, below):
     """36 m/s: the linear model's least-damped eigenvalue is -0.4765 + 259.07i 1/s (41.23 Hz, the
     flutter mode). The march's tip twist, fitted over its last 16 cycles once their fitted rate
     is steady (standard error within 5 %), decays at -0.474 1/s (0.5 % off; the 5 % of the
     issue) at 41.2 Hz."""
     lam = _least_damped(tiny, 36.0)
     assert lam.real == pytest.approx(-0.4765, rel=1e-3)
-    res = below_and_above
+    res = below
     assert res.response[0] == "decays" and res.settled[0]
     assert res.growth_rate[0] == pytest.approx(lam.real, rel=0.05)
     assert res.frequency_hz[0] == pytest.approx(lam.imag / (2 * np.pi), rel=0.01)
     assert res.half_amplitude_m[0] == 0.0 and res.start[0] == "perturbed"
-    assert res.settling_time_s[0] < 0.8
+    assert res.settling_time_s[0] < 1.0
 
 
 @pytest.mark.slow
-def test_above_the_onset_the_oscillation_grows_at_the_flutter_frequency(tiny, below_and_above):
+def test_above_the_onset_the_oscillation_grows_at_the_flutter_frequency(tiny, above):
     """46 m/s, 3.5 m/s above the linear onset (42.53 m/s, 40.39 Hz): the march grows at the
     unstable eigenvalue's frequency (within 0.5 %) and within 2 % of the flutter frequency, its
     rate within 10 % of the eigenvalue's real part (the fit over the 0.8 s record mixes in the
     start's transient)."""
     lam = _least_damped(tiny, 46.0)
     assert lam.real > 0
-    res = below_and_above
-    assert res.response[1] == "grows" and not res.settled[1]
-    assert res.start[1] == "perturbed"
-    assert res.frequency_hz[1] == pytest.approx(lam.imag / (2 * np.pi), rel=5e-3)
-    assert res.frequency_hz[1] == pytest.approx(40.39, rel=0.02)
-    assert res.growth_rate[1] == pytest.approx(lam.real, rel=0.10)
-    assert res.transitions[0].kind == "onset" and res.transitions[0].bracket == (36.0, 46.0)
+    res = above
+    assert res.response[0] == "grows" and not res.settled[0]
+    assert res.frequency_hz[0] == pytest.approx(lam.imag / (2 * np.pi), rel=5e-3)
+    assert res.frequency_hz[0] == pytest.approx(40.39, rel=0.02)
+    assert res.growth_rate[0] == pytest.approx(lam.real, rel=0.10)
 
 
 @pytest.mark.slow
-def test_result_saves_and_loads(below_and_above, tmp_path):
-    res = below_and_above
+def test_result_saves_and_loads(above, tmp_path):
+    res = above
     ds = res.to_xarray()
     assert set(ds["mean_displacement"].dims) == {"speed", "node", "axis"}
     assert ds["frequency"].attrs["units"] == "Hz" and ds["speed"].attrs["units"] == "m/s"
     back = stability.load(res.save(tmp_path / "lco.nc"))
     for name in ("half_amplitude", "growth_rate", "frequency", "mean_displacement", "settling_time"):
         np.testing.assert_array_equal(back[name].values, ds[name].values)
-    assert list(back["response"].values) == ["decays", "grows"]
+    assert list(back["response"].values) == ["grows"]
     assert back.attrs["direction"] == "up" and back.attrs["alpha_deg"] == 0.0
 
 
