@@ -42,8 +42,12 @@ Settling and classification (:func:`classify`), from the cycles' half-amplitudes
   most ``rate_tol`` of it (a steady exponential decay: the linear regime, whose rate
   ``growth_rate`` reports); also, at the time limit, fewer than three cycles found (no
   oscillation);
-- at the time limit, unsettled: ``"grows"`` if the rate fitted over the last ``min_cycles``
-  cycles is positive, ``"decays"`` if not (``settled`` False in both).
+- at the time limit, unsettled (``settled`` False): ``"grows"`` or ``"decays"`` if the rate
+  fitted over the last ``min_cycles`` cycles is positive or negative by more than twice its
+  standard error, else ``"lco"`` (a sustained oscillation whose amplitude scatters: quasi-periodic,
+  or still drifting);
+- after a ``"diverges"`` the next speed starts afresh from its own static equilibrium and the
+  gust (there is no state to continue from).
 
 A growth or decay slower than ``amplitude_tol / (n T)`` (per second) cannot be told from a limit
 cycle by these rules: such a point sits on the linear boundary itself.
@@ -327,8 +331,8 @@ def classify(cycles: Cycles, settings: LCOSettings, final: bool = False) -> tupl
     Returns
     -------
     (response, first) : (str or None, int)
-        ``"lco"`` or ``"decays"`` when settled, at the time limit also ``"grows"`` or
-        ``"decays"`` unsettled (None: not settled yet); ``first`` the index of the first cycle
+        ``"lco"`` or ``"decays"`` when settled, at the time limit also ``"grows"``,
+        ``"decays"`` or ``"lco"`` unsettled (None: not settled yet); ``first`` the index of the first cycle
         of the window the verdict rests on (-1 where none).
     """
     n, m = settings.n_cycles, settings.min_cycles
@@ -348,7 +352,12 @@ def classify(cycles: Cycles, settings: LCOSettings, final: bool = False) -> tupl
             return "decays", window
     if not final:
         return None, -1
-    return ("grows" if fitted_rate(cycles, window)[0] > 0 else "decays"), window
+    rate, error = fitted_rate(cycles, window)
+    if abs(rate) > 2 * error:
+        return ("grows" if rate > 0 else "decays"), window
+    # neither growing nor decaying beyond twice the fit's error: a sustained oscillation whose
+    # amplitude scatters (quasi-periodic, or still drifting), unsettled
+    return "lco", len(a) - min(n, len(a))
 
 
 # ---------------------------------------------------------------------------- results
@@ -459,9 +468,10 @@ class LCOResult(Saved):
     steps : (n,) int ndarray
         Time steps at the speed.
     start : (n,) ndarray of str
-        How the speed started: "perturbed" (from its predecessor's final state, or the first
-        speed's equilibrium, with the 1-cos gust), "state" (the predecessor's full state) or
-        "beam" (its beam state only: the wakes differ in rows).
+        How the speed started: "equilibrium" (its own trimmed static equilibrium with the 1-cos
+        gust: the first speed, or one after a divergence), "perturbed" (the predecessor's final
+        state with the gust), "state" (the predecessor's full state) or "beam" (its beam state
+        only: the wakes differ in rows).
     mean_displacement : (n, n_node, 3) ndarray
         The mean shape: the beam nodes' displacements averaged over the final cycles, m, G.
     span : float
@@ -552,7 +562,8 @@ class LCOResult(Saved):
             "duration": variable("speed", self.duration_s, "s", "simulated at the speed"),
             "n_cycles": variable("speed", self.n_cycles, "1"),
             "steps": variable("speed", self.steps, "1"),
-            "start": variable("speed", np.asarray(self.start, dtype=str), "1", "perturbed, state or beam"),
+            "start": variable("speed", np.asarray(self.start, dtype=str), "1",
+                              "equilibrium, perturbed, state or beam"),
             "mean_displacement": variable(("speed", "node", "axis"), self.mean_displacement, "m",
                                           "the beam's nodes over the final cycles, G"),
             "transition_kind": variable("transition", np.array([t.kind for t in tr], dtype=str), "1"),
@@ -992,24 +1003,27 @@ def lco_sweep(
             points = [shared]
             if st is not None:
                 st.add(0, float(order[0]), shared)
+        transitions, refined = [], []
         try:
             for k in range(len(points), len(order)):
                 prev = points[-1] if points else None
-                begin = start if prev is None else prev.final
-                perturb = (prev is None and first_perturbed) or (
+                fresh = prev is not None and prev.values["response"] == "diverges"
+                begin = start if prev is None else None if fresh else prev.final
+                perturb = (prev is None and first_perturbed) or fresh or (
                     prev is not None and settings.reperturb and prev.values["response"] == "decays")
                 if bar is not None:
                     bar.set_description(f"LCO {name} {order[k]:g} m/s")
                 p = _run_point(model, float(order[k]), float(density), coupling, settings, begin, perturb, bar)
-                if begin is not None and not perturb:
-                    p.values["start"] = "state" if begin.wake.shape == p.final.wake.shape else "beam"
-                else:
+                if begin is None:
+                    p.values["start"] = "equilibrium"
+                elif perturb:
                     p.values["start"] = "perturbed"
+                else:
+                    p.values["start"] = "state" if begin.wake.shape == p.final.wake.shape else "beam"
                 points.append(p)
                 if st is not None:
                     st.add(k, float(order[k]), p)
             transitions = lco_transitions(order, [p.values["response"] for p in points], name)
-            refined = []
             for t in transitions:
                 refined.append(t if refine is None else
                                _refine(model, float(density), coupling, settings, order, points, t, refine, bar))

@@ -90,6 +90,18 @@ def test_small_wiggles_are_not_cycles():
     np.testing.assert_allclose(c.period, 1 / F, rtol=1e-6)
 
 
+def test_a_beat_is_a_sustained_unsettled_oscillation_at_the_time_limit():
+    """40 and 47 Hz at 2:1: the cycles' amplitudes swing with the 7 Hz beat, neither growing nor
+    decaying beyond twice the fitted rate's error: "lco", unsettled."""
+    t = np.arange(0.0, 1.0, DT)
+    c = find_cycles(t, np.sin(2 * np.pi * F * t) + 0.5 * np.sin(2 * np.pi * 47 * t))
+    rate, error = fitted_rate(c, len(c) - 16)
+    assert abs(rate) < 2 * error
+    assert np.ptp(c.amplitude[-6:]) / c.amplitude[-6:].min() > 0.1
+    assert classify(c, LCOSettings()) == (None, -1)
+    assert classify(c, LCOSettings(), final=True)[0] == "lco"
+
+
 def test_no_oscillation_decays_at_the_time_limit():
     t = np.arange(0.0, 0.1, DT)
     c = find_cycles(t, np.exp(-t))
@@ -182,6 +194,22 @@ def test_interrupted_fake_sweep_keeps_the_finished_speeds(tiny, monkeypatch):
     assert isinstance(err.value.partial, LCOResult) and list(err.value.partial.speeds) == [40, 42]
 
 
+def test_interrupted_bisection_keeps_the_sweep(tiny, monkeypatch):
+    fake = _fake_march([])
+
+    def stop_in_bisection(model, speed, *args, **kw):
+        if speed == 45.0:                   # the first probe of the bracket (44, 46)
+            raise KeyboardInterrupt
+        return fake(model, speed, *args, **kw)
+
+    monkeypatch.setattr(lco_module, "_run_point", stop_in_bisection)
+    with pytest.raises(Interrupted) as err:
+        lco_sweep(tiny, [42, 44, 46], 1.225, 0.0, refine=0.5)
+    partial = err.value.partial
+    assert list(partial.speeds) == [42, 44, 46]
+    assert [(t.kind, t.bracket, t.probes) for t in partial.transitions] == [("onset", (44.0, 46.0), ())]
+
+
 # ------------------------------------------------------------------ bad input
 @pytest.mark.parametrize("kwargs, error, match", [
     (dict(direction="sideways"), ValueError, "direction"),
@@ -234,6 +262,19 @@ def test_cli_writes_the_table_data_and_plot(monkeypatch, tmp_path, capsys):
     assert stability.load(tmp_path / "lco.nc").attrs["kind"] == "lco_hysteresis"
 
 
+def test_pazy_lco_writes_each_angle_and_the_comparison(monkeypatch, tmp_path, capsys):
+    from stability.cli.lco import TUNNEL_LCO_ONSET, pazy_lco
+
+    monkeypatch.setattr(lco_module, "_run_point", _fake_march([]))
+    out = pazy_lco(tmp_path, angles=(5.0,), speeds=[43.0, 44.0, 45.0, 46.0], n_chord=4, n_span=15,
+                   wake_length_chords=2.0, progress=False)
+    assert isinstance(out[5.0], LCOHysteresis)
+    for name in ("pazy_lco_5deg.nc", "pazy_lco_5deg.csv", "pazy_lco_hysteresis.png"):
+        assert (tmp_path / name).is_file()
+    text = capsys.readouterr().out
+    assert "onset" in text and f"{TUNNEL_LCO_ONSET[5.0]:g}" in text
+
+
 # ------------------------------------------------------------------ the nonlinear march
 @pytest.fixture(scope="module")
 def below(tiny):
@@ -268,7 +309,7 @@ def test_below_the_onset_the_perturbation_decays_at_the_least_damped_rate(tiny, 
     assert res.response[0] == "decays" and res.settled[0]
     assert res.growth_rate[0] == pytest.approx(lam.real, rel=0.05)
     assert res.frequency_hz[0] == pytest.approx(lam.imag / (2 * np.pi), rel=0.01)
-    assert res.half_amplitude_m[0] == 0.0 and res.start[0] == "perturbed"
+    assert res.half_amplitude_m[0] == 0.0 and res.start[0] == "equilibrium"
     assert res.settling_time_s[0] < 1.0
 
 

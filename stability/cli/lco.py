@@ -13,7 +13,7 @@ import numpy as np
 from ..cases import pazy
 from ..exceptions import Interrupted
 from ..flutter import flutter_sweep
-from ..lco import LCOHysteresis, LCOResult, lco_sweep, plot_hysteresis
+from ..lco import LCOHysteresis, lco_sweep, plot_hysteresis
 from ._args import add_condition_arguments, count, positive, speed_grid
 from ._output import print_table, pyplot, write_note
 from .commands import _wing_from_args
@@ -137,10 +137,10 @@ def write_lco(result, out: Path, note: str | None = None, name: str = "lco") -> 
 
 def pazy_lco(out_dir, angles=(3.0, 5.0, 7.0), speeds=None, n_chord: int = 8, n_span: int = 30,
              wake_length_chords: float = 5.0, max_time: float = 2.0, device: str = "cpu",
-             progress: bool = True, refine: float | None = None) -> dict:
+             progress: bool = True, refine: float | None = None, **options) -> dict:
     """The main job's LCO study: the Pazy wing (skin on) at each root angle, up and back down
     (``lco_sweep(direction="both")``), each angle's sweep kept in ``out_dir/pazy_lco_<a>deg``
-    (resumable) and written as ``pazy_lco_<a>deg.nc``; a table of the onsets and offsets against
+    (resumable) and written as ``pazy_lco_<a>deg.csv``, ``.nc`` and ``_hysteresis.png``; a table of the onsets and offsets against
     the tunnel's onsets (:data:`TUNNEL_LCO_ONSET`) and ``pazy_lco_hysteresis.png``.
 
     Parameters
@@ -163,6 +163,8 @@ def pazy_lco(out_dir, angles=(3.0, 5.0, 7.0), speeds=None, n_chord: int = 8, n_s
         Progress bars.
     refine : float or None
         Bisect the transitions to this width, m/s.
+    **options
+        Further :func:`~stability.lco.lco_sweep` settings (``perturbation``, ``n_cycles``, ...).
 
     Returns
     -------
@@ -179,8 +181,9 @@ def pazy_lco(out_dir, angles=(3.0, 5.0, 7.0), speeds=None, n_chord: int = 8, n_s
     for ax, alpha in zip(axes[0], angles):
         tag = f"pazy_lco_{alpha:g}deg"
         res = lco_sweep(wing, speeds, 1.225, alpha, "both", store=out / tag, max_time=max_time, device=device,
-                        progress=progress, refine=refine)
-        res.save(out / f"{tag}.nc")
+                        progress=progress, refine=refine, **options)
+        print(f"\n{res.up.summary()}\n{res.down.summary()}")
+        write_lco(res, out, name=tag)
         results[alpha] = res
         plot_hysteresis(res, ax=ax)
         ax.set_title(f"Pazy, {alpha:g} deg, M={n_chord} N={n_span}")
