@@ -657,7 +657,13 @@ class LCOHysteresis(Saved):
         return ds
 
     def plot(self, ax=None):
-        """:func:`plot_hysteresis` of the two sweeps."""
+        """:func:`plot_hysteresis` of the two sweeps.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes or None
+            Where to draw (None: a new figure). Returned.
+        """
         return plot_hysteresis(self, ax=ax)
 
 

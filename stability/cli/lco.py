@@ -63,18 +63,30 @@ def run_lco(args):
     """``aerowarp lco`` from the arguments of :func:`add_lco_parser`: prints the table and writes
     ``lco.csv``, ``lco.nc`` (``stability.load``) and ``lco_hysteresis.png`` in ``--out``; each
     finished speed is kept in ``--out/lco_store`` so that the same command resumes an
-    interrupted sweep (Ctrl-C, SIGTERM: the finished speeds are written, with a note)."""
+    interrupted sweep (Ctrl-C, SIGTERM: the finished speeds are written, with a note).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of the ``lco`` command.
+
+    Returns
+    -------
+    LCOResult or LCOHysteresis
+    """
     start, stop, step = args.speeds
     speeds = speed_grid(start, stop, step)
     wing = _wing_from_args(args)
     print(f"{wing.name}: LCO sweep {args.direction}, {speeds[0]:g}-{speeds[-1]:g} m/s in {step:g} m/s steps, "
           f"rho {args.density:g} kg/m^3, root pitch {args.alpha:g} deg, M={args.n_chord} N={args.n_span}, "
           f"{args.wake_chords:g}-chord {'free' if args.free_wake else 'prescribed'} wake")
-    onset = None
+    onset = restabilisation = None
     if args.linear:
         lin = flutter_sweep(wing, speeds, density=args.density, alpha_deg=args.alpha, gravity=args.gravity,
                             device=args.device, progress=not args.no_progress)
         onset = lin.flutter_speed
+        restabilisation = next((e.speed for e in lin.onsets if e.kind == "restabilisation"
+                                and onset is not None and e.speed > onset), None)
         print(f"  linear: {lin.summary()}")
     t0 = time.perf_counter()
     try:
@@ -85,10 +97,11 @@ def run_lco(args):
                         amplitude_tol=args.tol, perturbation=args.perturbation)
     except Interrupted as err:
         if err.partial is not None:
-            write_lco(err.partial, args.out, note=f"the sweep was interrupted {err.where}")
+            write_lco(err.partial, args.out, note=f"the sweep was interrupted {err.where}",
+                      linear_restabilisation=restabilisation)
         raise
     print(f"  ({time.perf_counter() - t0:.1f} s)")
-    write_lco(res, args.out)
+    write_lco(res, args.out, linear_restabilisation=restabilisation)
     return res
 
 
@@ -113,9 +126,23 @@ LCO_HEADER = ["sweep", "speed m/s", "response", "settled", "half-amp mm", "% spa
               "freq Hz", "rate 1/s", "mean z mm", "time s"]
 
 
-def write_lco(result, out: Path, note: str | None = None, name: str = "lco") -> None:
+def write_lco(result, out: Path, note: str | None = None, name: str = "lco",
+              linear_restabilisation: float | None = None) -> None:
     """The table (printed and ``<name>.csv``), ``<name>.nc`` and ``<name>_hysteresis.png`` in
-    ``out``; with a note (a partial result) ``<name>_INCOMPLETE.txt`` says what they hold."""
+    ``out``; with a note (a partial result) ``<name>_INCOMPLETE.txt`` says what they hold.
+
+    Parameters
+    ----------
+    result : LCOResult or LCOHysteresis
+    out : pathlib.Path
+        The output folder.
+    note : str or None
+        What interrupted a partial result (None: complete).
+    name : str
+        The files' stem.
+    linear_restabilisation : float or None
+        The linear restabilisation speed to mark, m/s.
+    """
     rows = lco_rows(result)
     print_table("LCO sweep" + (f" ({note})" if note else ""), LCO_HEADER, rows)
     for t in [t for res in _sweeps(result) for t in res.transitions]:
@@ -129,7 +156,7 @@ def write_lco(result, out: Path, note: str | None = None, name: str = "lco") -> 
     plt = pyplot()
     if sum(len(r) for r in _sweeps(result)):
         result.save(out / f"{name}.nc")
-        ax = plot_hysteresis(_sweeps(result))
+        ax = plot_hysteresis(_sweeps(result), linear_restabilisation=linear_restabilisation)
         ax.figure.savefig(out / f"{name}_hysteresis.png", dpi=120)
         plt.close(ax.figure)
     print(f"  data: {(out / f'{name}.nc').resolve()} (stability.load); plot: {name}_hysteresis.png")
