@@ -299,10 +299,10 @@ def _least_damped(wing, speed):
 
 @pytest.mark.slow
 def test_below_the_onset_the_perturbation_decays_at_the_least_damped_rate(tiny, below):
-    """36 m/s: the linear model's least-damped eigenvalue is -0.4765 + 259.07i 1/s (41.23 Hz, the
-    flutter mode). The march's tip twist, fitted over its last 16 cycles once their fitted rate
-    is steady (standard error within 5 %), decays at -0.474 1/s (0.5 % off; the 5 % of the
-    issue) at 41.2 Hz."""
+    """36 m/s: the linear model's least-damped eigenvalue is -0.4765 + 259.07i 1/s (41.233 Hz,
+    the flutter mode). The march's tip twist, its rate fitted over the last 16 cycles once its
+    standard error is within 2 %, decays at -0.4774 1/s (0.2 % off; 5 % allowed, the issue's) at
+    41.232 Hz (1 % allowed), settled after 0.72 s (28 cycles, 1040 steps)."""
     lam = _least_damped(tiny, 36.0)
     assert lam.real == pytest.approx(-0.4765, rel=1e-3)
     res = below
@@ -315,10 +315,11 @@ def test_below_the_onset_the_perturbation_decays_at_the_least_damped_rate(tiny, 
 
 @pytest.mark.slow
 def test_above_the_onset_the_oscillation_grows_at_the_flutter_frequency(tiny, above):
-    """46 m/s, 3.5 m/s above the linear onset (42.53 m/s, 40.39 Hz): the march grows at the
-    unstable eigenvalue's frequency (within 0.5 %) and within 2 % of the flutter frequency, its
-    rate within 10 % of the eigenvalue's real part (the fit over the 0.8 s record mixes in the
-    start's transient)."""
+    """46 m/s, 3.5 m/s above the linear onset (42.53 m/s, 40.39 Hz); the unstable eigenvalue is
+    +0.4243 + 250.59i 1/s (39.882 Hz). Over 0.6 s the march grows at +0.411 1/s (3.2 % off; 10 %
+    allowed: the fit over the last 16 of 22 cycles still holds some of the start's transient) at
+    39.875 Hz (0.02 % off the eigenvalue, 0.5 % allowed; 1.3 % below the flutter frequency, 2 %
+    allowed, the issue's "just above the onset")."""
     lam = _least_damped(tiny, 46.0)
     assert lam.real > 0
     res = above
