@@ -688,8 +688,13 @@ def plot_hysteresis(result, ax=None, linear_onset: float | None = None, linear_r
     for res in sweeps:
         if len(res):
             order = np.argsort(res.speeds) if res.direction == "up" else np.argsort(-res.speeds)
-            ax.plot(res.speeds[order], res.half_amplitude_pct_span[order],
-                    marker="^" if res.direction == "up" else "v", label=f"speed {res.direction}")
+            line, = ax.plot(res.speeds[order], res.half_amplitude_pct_span[order],
+                            marker="^" if res.direction == "up" else "v", label=f"speed {res.direction}")
+            for kind, marker in (("grows", "o"), ("diverges", "X")):
+                k = np.asarray(res.response) == kind
+                if k.any():
+                    ax.plot(res.speeds[k], res.half_amplitude_pct_span[k], marker, mfc="none", ms=11,
+                            color=line.get_color(), label=f"{kind} ({res.direction}; amplitude when stopped)")
         for t in res.transitions:
             ax.axvspan(*t.bracket, color="C3" if t.kind == "onset" else "C2", alpha=0.15)
     onset = linear_onset if linear_onset is not None else next(
