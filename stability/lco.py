@@ -667,9 +667,10 @@ class LCOHysteresis(Saved):
         return plot_hysteresis(self, ax=ax)
 
 
-def plot_hysteresis(result, ax=None, linear_onset: float | None = None, linear_restabilisation: float | None = None):
-    """Tip half-amplitude (% span) against speed, up and down, with the transitions and the linear
-    onset and restabilisation marked.
+def plot_hysteresis(result, ax=None, linear_onset: float | None = None, linear_restabilisation: float | None = None,
+                    quantity: str = "tip"):
+    """Tip half-amplitude (% span, or the twist's in deg) against speed, up and down, with the
+    transitions and the linear onset and restabilisation marked.
 
     Parameters
     ----------
@@ -679,21 +680,27 @@ def plot_hysteresis(result, ax=None, linear_onset: float | None = None, linear_r
         Where to draw (None: a new figure). Returned.
     linear_onset, linear_restabilisation : float or None
         Linear flutter speeds to mark, m/s (default: the sweeps' ``linear_onset``).
+    quantity : {"tip", "twist"}
+        The tip's vertical half-amplitude (% span) or its twist's (deg).
     """
     import matplotlib.pyplot as plt
+
+    if quantity not in ("tip", "twist"):
+        raise ValueError(f"quantity must be 'tip' or 'twist', got {quantity!r}")
 
     sweeps = [result.up, result.down] if isinstance(result, LCOHysteresis) else list(result)
     if ax is None:
         ax = plt.figure(figsize=(7, 4.5)).add_subplot()
     for res in sweeps:
         if len(res):
+            amp = res.half_amplitude_pct_span if quantity == "tip" else res.twist_amplitude_deg
             order = np.argsort(res.speeds) if res.direction == "up" else np.argsort(-res.speeds)
-            line, = ax.plot(res.speeds[order], res.half_amplitude_pct_span[order],
+            line, = ax.plot(res.speeds[order], amp[order],
                             marker="^" if res.direction == "up" else "v", label=f"speed {res.direction}")
             for kind, marker in (("grows", "o"), ("diverges", "X")):
                 k = np.asarray(res.response) == kind
                 if k.any():
-                    ax.plot(res.speeds[k], res.half_amplitude_pct_span[k], marker, mfc="none", ms=11,
+                    ax.plot(res.speeds[k], amp[k], marker, mfc="none", ms=11,
                             color=line.get_color(), label=f"{kind} ({res.direction}; amplitude when stopped)")
         for t in res.transitions:
             ax.axvspan(*t.bracket, color="C3" if t.kind == "onset" else "C2", alpha=0.15)
@@ -705,7 +712,7 @@ def plot_hysteresis(result, ax=None, linear_onset: float | None = None, linear_r
         ax.axvline(linear_restabilisation, color="0.3", linestyle=":",
                    label=f"linear restabilisation {linear_restabilisation:.1f} m/s")
     ax.set_xlabel("speed (m/s)")
-    ax.set_ylabel("tip half-amplitude (% span)")
+    ax.set_ylabel("tip half-amplitude (% span)" if quantity == "tip" else "tip twist half-amplitude (deg)")
     ax.set_title("LCO: onset (red) and offset (green) brackets")
     ax.grid(alpha=0.3)
     ax.legend()

@@ -168,7 +168,8 @@ def pazy_lco(out_dir, angles=(3.0, 5.0, 7.0), speeds=None, n_chord: int = 8, n_s
     """The main job's LCO study: the Pazy wing (skin on) at each root angle, up and back down
     (``lco_sweep(direction="both")``), each angle's sweep kept in ``out_dir/pazy_lco_<a>deg``
     (resumable) and written as ``pazy_lco_<a>deg.csv``, ``.nc`` and ``_hysteresis.png``; a table of the onsets and offsets against
-    the tunnel's onsets (:data:`TUNNEL_LCO_ONSET`) and ``pazy_lco_hysteresis.png``.
+    the tunnel's onsets (:data:`TUNNEL_LCO_ONSET`) and ``pazy_lco_hysteresis.png`` (the tip's and the
+    twist's amplitudes, one column an angle).
 
     Parameters
     ----------
@@ -204,20 +205,21 @@ def pazy_lco(out_dir, angles=(3.0, 5.0, 7.0), speeds=None, n_chord: int = 8, n_s
     wing = pazy(skin=True, n_chord=n_chord, n_span=n_span, wake_length_chords=wake_length_chords)
     results, rows = {}, []
     plt = pyplot()
-    fig, axes = plt.subplots(1, len(angles), figsize=(5 * len(angles), 4), squeeze=False)
-    for ax, alpha in zip(axes[0], angles):
+    fig, axes = plt.subplots(2, len(angles), figsize=(5 * len(angles), 8), squeeze=False)
+    for ax, twist_ax, alpha in zip(axes[0], axes[1], angles):
         tag = f"pazy_lco_{alpha:g}deg"
         res = lco_sweep(wing, speeds, 1.225, alpha, "both", store=out / tag, max_time=max_time, device=device,
                         progress=progress, refine=refine, **options)
         print(f"\n{res.up.summary()}\n{res.down.summary()}")
         write_lco(res, out, name=tag)
         results[alpha] = res
-        plot_hysteresis(res, ax=ax)
-        ax.set_title(f"Pazy, {alpha:g} deg, M={n_chord} N={n_span}")
         tunnel = TUNNEL_LCO_ONSET.get(float(alpha))
-        if tunnel is not None:
-            ax.axvline(tunnel, color="k", linewidth=2, alpha=0.5, label=f"tunnel onset ~{tunnel:g} m/s")
-            ax.legend(fontsize=7)
+        for a, quantity in ((ax, "tip"), (twist_ax, "twist")):
+            plot_hysteresis(res, ax=a, quantity=quantity)
+            a.set_title(f"Pazy, {alpha:g} deg, M={n_chord} N={n_span}")
+            if tunnel is not None:
+                a.axvline(tunnel, color="k", linewidth=2, alpha=0.5, label=f"tunnel onset ~{tunnel:g} m/s")
+            a.legend(fontsize=7)
         for t in res.transitions:
             rows.append([f"{alpha:g}", t.direction, t.kind, f"{t.speed:.2f}", f"{t.bracket[0]:g}-{t.bracket[1]:g}",
                          f"{tunnel:g}" if tunnel is not None and t.direction == "up" and t.kind == "onset" else "-"])
