@@ -2,7 +2,7 @@
 
 :func:`lco_sweep` marches the coupled nonlinear beam and unsteady UVLM
 (:class:`~stability.timedomain.AeroelasticStepper`) at each speed of a sweep until the tip's
-vertical motion settles, and classifies what it settled to: the perturbation ``"decays"``, the wing
+motion settles, and classifies what it settled to: the perturbation ``"decays"``, the wing
 holds a limit cycle (``"lco"``), its oscillation still ``"grows"`` at the time limit, or the run
 ``"diverges"`` (the coupled step fails, or the motion leaves the range set by the settings).
 
@@ -19,10 +19,9 @@ sweep. Where the speed before decayed to rest, the new speed is perturbed again 
 (``LCOSettings.reperturb``), as the tunnel's turbulence would.
 
 Cycles (:func:`find_cycles`): the extrema of the tip's twist (``LCOSettings.signal``: or of its
-vertical displacement), alternating maxima
-and minima (swings smaller than ``min_swing`` of the largest dropped); an upward crossing of the
-midline between each minimum and the next maximum (the running mean, linearly interpolated) starts
-a cycle. In each cycle a least-squares fit of ``m + s tau + r tau^2 + a cos(omega tau) + b sin(omega
+vertical displacement), alternating maxima and minima (swings smaller than ``min_swing`` of the
+largest dropped); an upward crossing of the midline between each minimum and the next maximum
+(the running mean, linearly interpolated) starts a cycle. In each cycle a least-squares fit of ``m + s tau + r tau^2 + a cos(omega tau) + b sin(omega
 tau)`` (``omega = 2 pi / period``, ``tau`` from the cycle's middle) gives the cycle's mean ``m`` (the
 running mean at its middle; ``s`` and ``r`` take a slower mode's motion) and the fundamental's
 half-amplitude ``hypot(a, b)``; the same fit gives the tip's vertical and twist half-amplitudes
