@@ -35,8 +35,8 @@ Settling and classification (:func:`classify`), from the cycles' half-amplitudes
 - no verdict of "lco" or of a steady decay before ``min_cycles`` cycles;
 - ``"lco"`` (settled): over the last ``n`` cycles ``max A / min A - 1 <= amplitude_tol`` and the
   amplitude is not below ``decay_fraction`` of the largest cycle's;
-- ``"decays"`` (settled): the last half-amplitude is below ``decay_fraction`` of the largest and
-  falling over the last ``n`` cycles; or the growth rate fitted over the last ``min_cycles``
+- ``"decays"`` (settled): the last ``n`` half-amplitudes are all below ``decay_fraction`` of the
+  largest and falling; or the growth rate fitted over the last ``min_cycles``
   cycles (:func:`fitted_rate`, a line through ``ln A_k``) is negative with a standard error at
   most ``rate_tol`` of it (a steady exponential decay: the linear regime, whose rate
   ``growth_rate`` reports); also, at the time limit, fewer than three cycles found (no
@@ -339,7 +339,8 @@ def classify(cycles: Cycles, settings: LCOSettings, final: bool = False) -> tupl
     if len(a) < 3:
         return ("decays" if final else None), -1
     recent = max(0, len(a) - n)
-    if a[-1] < settings.decay_fraction * a.max() and fitted_rate(cycles, recent)[0] < 0:
+    # every one of the last n cycles small: one small cycle among irregular large ones is not a decay
+    if len(a) >= n and a[-n:].max() < settings.decay_fraction * a.max() and fitted_rate(cycles, recent)[0] < 0:
         return "decays", recent
     window = max(0, len(a) - m)
     if len(a) >= max(n, m):

@@ -16,7 +16,7 @@ import stability
 from stability.exceptions import Interrupted
 from stability.timedomain import Checkpoint
 from stability import lco as lco_module
-from stability.lco import (LCOHysteresis, LCOResult, LCOSettings, classify, find_cycles, fitted_rate,
+from stability.lco import (Cycles, LCOHysteresis, LCOResult, LCOSettings, classify, find_cycles, fitted_rate,
                            lco_sweep, lco_transitions)
 
 F, N_PER = 40.0, 50            # synthetic signals: 40 Hz, 50 samples a period (commensurate:
@@ -100,6 +100,19 @@ def test_a_beat_is_a_sustained_unsettled_oscillation_at_the_time_limit():
     assert np.ptp(c.amplitude[-6:]) / c.amplitude[-6:].min() > 0.1
     assert classify(c, LCOSettings()) == (None, -1)
     assert classify(c, LCOSettings(), final=True)[0] == "lco"
+
+
+def test_one_small_cycle_among_large_ones_is_not_a_decay():
+    """A large irregular oscillation can show one tiny cycle between two extrema (as the Pazy
+    at 7 deg, 47 m/s, M = 4 did, twist at 10 deg): not a decay by the amplitude floor."""
+    n = 20
+    start = np.arange(n) / F
+    amp = np.full(n, 1e-2)
+    amp[-1] = 1e-5
+    c = Cycles(start, start + 1 / F, amp, np.zeros(n), 2 * amp)
+    assert classify(c, LCOSettings())[0] != "decays"
+    amp[-6:] = 1e-5 * np.exp(-0.1 * np.arange(6))                # six small, falling: decayed
+    assert classify(Cycles(start, start + 1 / F, amp, np.zeros(n), 2 * amp), LCOSettings())[0] == "decays"
 
 
 def test_no_oscillation_decays_at_the_time_limit():
