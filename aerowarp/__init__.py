@@ -1,6 +1,6 @@
 """aerowarp: the unsteady vortex-lattice method on NVIDIA Warp, float64, CPU and GPU."""
 
-from ._device import blas_threads, cpu_threads
+from ._device import blas_threads, cpu_threads, cuda_device
 from ._far_wake import check_far_wake
 from .exceptions import ConvergenceError, SymmetryPlaneError
 from .influence import (Wake, bound_aic, induced_velocity, normalwash_matrix, velocity_matrix,
@@ -38,6 +38,7 @@ __all__ = [
     "check_far_wake",
     "collocation_vertex_map",
     "cpu_threads",
+    "cuda_device",
     "free_stream",
     "induced_velocity",
     "normalwash_derivatives",

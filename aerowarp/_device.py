@@ -157,6 +157,12 @@ def launch_split(kernel, dim, inputs: list, outputs: list, split: set, device: s
         future.result()
 
 
+def cuda_device() -> str | None:
+    """The first CUDA device's Warp name ("cuda:0") where Warp finds one, else None."""
+    wp.init()
+    return "cuda:0" if wp.is_cuda_available() else None
+
+
 def check_device(device: str) -> str:
     """Validate a Warp device name, initialising Warp on first use."""
     wp.init()

@@ -271,6 +271,8 @@ def _kwargs_calls() -> dict:
         "stability.flutter_map":
             lambda: stability.flutter_map(_small_wing(), [1.0], [10.0, 20.0], client="serial",
                                           store=Path(tempfile.mkdtemp()) / "map.zarr", **bogus),
+        "stability.lco_sweep":
+            lambda: stability.lco_sweep(_small_wing(), [10.0, 20.0], alpha_deg=1.0, **bogus),
         "stability.static_map":
             lambda: stability.static_map(_small_wing(), [1.0], [10.0, 20.0], client="serial",
                                          store=Path(tempfile.mkdtemp()) / "map.zarr", **bogus),

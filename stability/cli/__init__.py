@@ -1,8 +1,9 @@
 """Command line: ``aerowarp pazy`` runs the Pazy wing analysis on the built-in model;
 ``aerowarp static`` one static aeroelastic equilibrium; ``aerowarp flutter`` one wing's flutter
-sweep; ``aerowarp gust`` one gust response; ``aerowarp plot STORE`` draws a map's store again
-(a flutter map's boundary, a static map's curves, a gust batch's histories). The code here only
-parses arguments, calls the library and reports; every computation lives in the library."""
+sweep; ``aerowarp gust`` one gust response; ``aerowarp lco`` a limit-cycle sweep in speed (up,
+down or both); ``aerowarp plot STORE`` draws a map's store again (a flutter map's boundary, a
+static map's curves, a gust batch's histories). The code here only parses arguments, calls the
+library and reports; every computation lives in the library."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ import aerowarp
 from ..exceptions import Interrupted
 from ._args import Parser, UsageError, add_condition_arguments, check_out, count, fraction, positive
 from .commands import add_gust_arguments, run_flutter, run_gust_cli, run_plot, run_static
+from .lco import add_lco_parser, run_lco
 from .pazy import run_pazy
 
 __all__ = ["main"]
@@ -42,6 +44,10 @@ def main(argv: list[str] | None = None) -> int:
                    help="flutter study at 1, 3, 5, 7 deg only (into pazy_quick.zarr)")
     p.add_argument("--workers", type=count, default=None,
                    help="worker processes of the local Dask cluster (default one per core)")
+    p.add_argument("--lco", action="store_true",
+                   help="add the limit-cycle study at 3, 5, 7 deg (time marching: hours on a laptop CPU; "
+                        "the default where a CUDA device is present)")
+    p.add_argument("--no-lco", action="store_true", help="leave the limit-cycle study out, even on a GPU")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run the maps on this Dask scheduler (tcp://host:8786) instead of a local cluster")
     s = sub.add_parser("static", help="static aeroelastic equilibrium of one wing")
@@ -59,6 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     f.add_argument("--no-progress", action="store_true", help="no progress bar")
     g = sub.add_parser("gust", help="nonlinear gust response of one wing")
     add_gust_arguments(g)
+    add_lco_parser(sub)
     m = sub.add_parser("plot", help="plot a map's store again (flutter map, static map, gust batch)")
     m.add_argument("store", type=Path, help="the map's folder, e.g. aerowarp-out/pazy.zarr")
     m.add_argument("--out", type=Path, default=None, help="output folder (default: the store's folder)")
@@ -70,9 +77,11 @@ def main(argv: list[str] | None = None) -> int:
         args.out = args.store.parent
     check_out(command, args.out)
     run = {"pazy": lambda: run_pazy(args.out, progress=not args.no_progress, quick=args.quick,
-                                    workers=args.workers, client=args.scheduler),
+                                    workers=args.workers, client=args.scheduler,
+                                    lco=None if not (args.lco or args.no_lco) else args.lco),
            "static": lambda: run_static(args), "flutter": lambda: run_flutter(args),
-           "gust": lambda: run_gust_cli(args), "plot": lambda: run_plot(args)}[args.command]
+           "gust": lambda: run_gust_cli(args), "lco": lambda: run_lco(args),
+           "plot": lambda: run_plot(args)}[args.command]
     warnings.formatwarning = lambda message, category, *_: f"{command.prog}: {category.__name__}: {message}\n"
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None

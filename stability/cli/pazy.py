@@ -329,11 +329,12 @@ def report_pazy_flutter(result, out_dir: Path) -> None:
 
 
 def run_pazy(out_dir: Path, progress: bool = True, quick: bool = False, workers: int | None = None,
-             client=None) -> None:
+             client=None, lco: bool | None = None) -> None:
     """The main job: the beam-only checks in this process, then the static curves and the
     flutter study as maps on one Dask cluster (``client``; default a LocalCluster of
-    ``workers`` processes, one per core), then the gust response. ``quick``: the flutter study
-    at 1, 3, 5, 7 deg into ``pazy_quick.zarr``."""
+    ``workers`` processes, one per core), then the gust response, and the limit-cycle study
+    (``lco``: True, False, or None for "where a CUDA device is present", on it). ``quick``: the
+    flutter study at 1, 3, 5, 7 deg into ``pazy_quick.zarr``."""
     from contextlib import nullcontext
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -351,6 +352,13 @@ def run_pazy(out_dir: Path, progress: bool = True, quick: bool = False, workers:
         else:
             pazy_flutter(out_dir, progress=progress, client=runner)
     pazy_gust(out_dir, progress=progress)
+    cuda = aerowarp.cuda_device()
+    if lco or (lco is None and cuda is not None):
+        from .lco import pazy_lco
+
+        pazy_lco(out_dir, device=cuda or "cpu", progress=progress)
+    elif lco is None:
+        print("\nlimit-cycle study left out (no CUDA device; `aerowarp pazy --lco` runs it on the CPU)")
     print(f"\nplots and data written to {out_dir.resolve()}  ({time.perf_counter() - t0:.1f} s)")
 
 
