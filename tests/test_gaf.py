@@ -92,16 +92,20 @@ def test_strip_moment_gafs_converge_to_theodorsen(strip_tables, k):
     assert np.all(errors < 0.01), errors
 
 
-@pytest.mark.xfail(strict=True, reason="the UVLM's moment GAFs at M = 16 are 4.3 % (M_h), 4.2 % (M_alpha) off "
-                   "Theodorsen at k = 0.1 and 14 %, 10 % at k = 0.5 (first-order convergence in the chordwise "
-                   "panels; the issue's 3 % needs M of about 100 at k = 0.5)")
-@pytest.mark.parametrize("k", [0.1, 0.5])
-def test_strip_moment_gafs_within_3_percent_at_16_panels(strip_tables, k):
-    gaf = strip_tables[16]
-    i = int(np.flatnonzero(gaf.k == k)[0])
-    ref = _theodorsen_gafs(k, 2 * EA - 1, CHORD / 2)
-    errors = np.abs(gaf.q_hh[i, 1] - ref[1]) / np.abs(ref[1])
-    assert np.all(errors < 0.03), errors
+@pytest.mark.slow
+def test_strip_gafs_within_3_percent_of_theodorsen_at_128_panels():
+    """Lift and moment GAFs of the strip with 128 chordwise panels against Theodorsen's at
+    k = 0.1 and 0.5, within 3 % of each complex entry (the issue's 2-D check). The moments
+    converge at first order (the test above), so they need the fine lattice: at M = 16 they are
+    4.3 % and 14 % off at k = 0.1 and 0.5, at M = 64 1.2 % and 3.4 %."""
+    wing = _strip(128)
+    gaf = stability.generalized_aero_forces(wing, _rigid_basis(wing), [0.1, 0.5])
+    for i, k in enumerate((0.1, 0.5)):
+        ref = _theodorsen_gafs(k, 2 * EA - 1, CHORD / 2)
+        errors = np.abs(gaf.q_hh[i] - ref) / np.abs(ref)
+        # measured: k = 0.1: lift 0.14 %, 0.14 %, moment 0.69 %, 0.66 %; k = 0.5: lift 0.34 %,
+        # 0.32 %, moment 1.71 %, 1.21 %
+        assert np.all(errors < 0.03), (k, errors)
 
 
 def test_strip_steady_gafs(strip_tables):
