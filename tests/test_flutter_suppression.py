@@ -18,7 +18,7 @@ def test_flutter_suppression_example(capsys):
     assert "raises the onset by" in capsys.readouterr().out
     open_onset, open_hz = out["open"]["onset"]
     closed_onset, _ = out["closed"]["onset"]
-    # the open-loop onset is the hump mode's: 42.81 m/s, 33.49 Hz at the fine lattice (16 x 60,
+    # the open-loop onset is the hump mode's: 42.97 m/s, 33.36 Hz at the main job's lattice (16 x 30,
     # docs/pazy_flutter_events.csv); 42.02 m/s, 33.89 Hz at this one (the example's output, the
     # same as flutter_sweep's at 2 m/s steps), so 1 m/s and 5 %
     assert open_onset == pytest.approx(42.0, abs=1.0)
