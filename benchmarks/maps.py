@@ -11,9 +11,9 @@ flutter sweep over 40-56 m/s in 4 m/s steps, refined to 0.05 m/s. Timed:
 
 1. the 20 sweeps in a plain loop (``flutter_sweep`` and ``to_xarray``): the compute time;
 2. ``flutter_map(client="serial")``: the same in one process, each result written to the store;
-3. ``flutter_map`` on a LocalCluster of 1 worker (the cluster started before the clock, as a
-   long-lived cluster is), and of 2, 4, ... workers up to the cores, each worker splitting the
-   Warp CPU kernels over its share of the cores.
+3. ``flutter_map`` on a LocalCluster of 1 worker (the cluster started and each worker warmed
+   up by one short sweep before the clock, as a long-lived cluster is), and of 2, 4, ... workers
+   up to the cores, each worker splitting the Warp CPU kernels over its share of the cores.
 
 Run: ``python benchmarks/maps.py`` (add ``--main-job`` to time ``aerowarp pazy`` as well).
 """
@@ -42,6 +42,11 @@ OPTIONS = dict(deformed=True, n_modes=6)
 
 def _wing():
     return stability.cases.pazy(skin=True, n_chord=4, n_span=16)
+
+
+def _warm_up() -> None:
+    """One short sweep: Warp's modules and the CasADi functions loaded in this process."""
+    stability.flutter_sweep(_wing(), SPEEDS[:2], alpha_deg=1.0, n_modes=6)
 
 
 def _plain_loop() -> float:
@@ -73,14 +78,14 @@ def main(argv=None) -> None:
           f"python {platform.python_version()}")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        stability.flutter_sweep(_wing(), SPEEDS[:2], alpha_deg=1.0, n_modes=6)     # Warp and CasADi loaded
+        _warm_up()
         plain = _plain_loop()
         serial = _map(folder, "serial")
         counts = args.workers or sorted({2 ** k for k in range(int(np.log2(cores)) + 1)} | {cores})
         times = {}
         for n in sorted(set([1, *counts])):
             with local_client(n) as client:
-                client.run(lambda: stability.flutter_sweep)       # workers up and the package imported
+                client.run(_warm_up)        # each worker's Warp modules and CasADi functions loaded
                 times[n] = _map(folder, client)
     print(f"\n| 20-task flutter map ({ANGLES.size} angles, {SPEEDS.size} coarse speeds each) | seconds | "
           f"against the plain loop |")
