@@ -88,15 +88,30 @@ def _grid(values, name: str, increasing: bool) -> np.ndarray:
     return out
 
 
-def _per_wing(values, wings: dict, name: str, increasing: bool) -> dict:
-    """``values`` (one sequence for every wing, or a dict of each wing's) as {wing: array}."""
+def _per_wing(values, wings: dict, name: str, convert):
+    """``values`` (one for every wing, or a dict of each wing's) as {wing: ``convert(value, its
+    name)``}; a dict must name every wing and no other."""
     if not isinstance(values, dict):
-        grid = _grid(values, name, increasing)
-        return {w: grid for w in wings}
+        one = convert(values, name)
+        return dict.fromkeys(wings, one)
     if set(values) != set(wings):
         extra, lacking = sorted(set(values) - set(wings)), sorted(set(wings) - set(values))
         raise ValueError(f"{name}: a dict needs one entry per wing (extra {extra}, missing {lacking})")
-    return {w: _grid(values[w], f"{name}[{w!r}]", increasing) for w in wings}
+    return {w: convert(values[w], f"{name}[{w!r}]") for w in wings}
+
+
+def _angle_grid(wings, angles, speeds, density, store):
+    """What a map over wings, root angles and speeds checks before any work: the wings, each
+    wing's angles and speeds, the density and the store; and the part of ``map.json`` they make."""
+    wings = _as_wings(wings)
+    angles = _per_wing(angles, wings, "angles", lambda v, n: _grid(v, n, increasing=False))
+    speeds = _per_wing(speeds, wings, "speeds", lambda v, n: _grid(v, n, increasing=True))
+    density = _check_density(density)
+    store = check_writable(store)
+    meta = {"wings": list(wings), "angles": {w: a.tolist() for w, a in angles.items()},
+            "speeds": {w: v.tolist() for w, v in speeds.items()}, "density": density,
+            "semi_spans": _spans(wings)}
+    return wings, angles, speeds, density, store, meta
 
 
 def _spans(wings: dict) -> dict:
@@ -814,22 +829,10 @@ def flutter_map(wings, angles, speeds, density: float = 1.225, store="flutter_ma
 
     _check_options(options, [flutter_sweep], [LinearSettings], ("wing", "velocities", "density", "alpha_deg"),
                    "flutter_map")
-    wings = _as_wings(wings)
-    per_wing = _per_wing(angles, wings, "angles", increasing=False)
-    speeds = _per_wing(speeds, wings, "speeds", increasing=True)
-    if isinstance(deformed, dict):
-        if set(deformed) != set(wings):
-            raise ValueError(f"deformed: a dict needs one entry per wing (extra {sorted(set(deformed) - set(wings))}, "
-                             f"missing {sorted(set(wings) - set(deformed))})")
-        deformed = {w: bool(deformed[w]) for w in wings}
-    else:
-        deformed = dict.fromkeys(wings, bool(deformed))
-    density = _check_density(density)
-    store = check_writable(store)
+    wings, per_wing, speeds, density, store, meta = _angle_grid(wings, angles, speeds, density, store)
+    deformed = _per_wing(deformed, wings, "deformed", lambda v, n: bool(v))
     options = dict(options, refine=refine)
-    meta = {"wings": list(wings), "angles": {w: a.tolist() for w, a in per_wing.items()},
-            "speeds": {w: v.tolist() for w, v in speeds.items()}, "density": density, "deformed": deformed,
-            "options": options, "semi_spans": _spans(wings)}
+    meta.update(deformed=deformed, options=options)
     tasks = [(w, float(a), _flutter_task, (wings[w], float(a), speeds[w], density,
                                            dict(options, deformed=deformed[w])))
              for w in wings for a in per_wing[w]]
@@ -875,14 +878,8 @@ def static_map(wings, angles, speeds, density: float = 1.225, store="static_map.
 
     _check_options(options, [static_sweep], [StaticSettings],
                    ("wing", "speeds", "alpha_deg", "density", "progress", "label"), "static_map")
-    wings = _as_wings(wings)
-    per_wing = _per_wing(angles, wings, "angles", increasing=False)
-    speeds = _per_wing(speeds, wings, "speeds", increasing=True)
-    density = _check_density(density)
-    store = check_writable(store)
-    meta = {"wings": list(wings), "angles": {w: a.tolist() for w, a in per_wing.items()},
-            "speeds": {w: v.tolist() for w, v in speeds.items()}, "density": density, "options": options,
-            "semi_spans": _spans(wings)}
+    wings, per_wing, speeds, density, store, meta = _angle_grid(wings, angles, speeds, density, store)
+    meta.update(options=options)
     tasks = [(w, float(a), _static_task, (wings[w], float(a), speeds[w], density, options))
              for w in wings for a in per_wing[w]]
     return _run(StaticMap, store, meta, tasks, client, workers, progress)
