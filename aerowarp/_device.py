@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
@@ -94,11 +95,13 @@ def blas_threads(device: str):
     global _blas_controller, _blas_active, _blas_limiter
     with _blas_lock:
         if _blas_active == 0:
-            if _blas_controller is None:
+            # the BLAS libraries loaded, found again whenever modules were imported since the
+            # last look (an extension may bring its own OpenBLAS: slycot does)
+            if _blas_controller is None or _blas_controller[0] != len(sys.modules):
                 import scipy.linalg  # noqa: F401  (scipy's own OpenBLAS is loaded by then)
                 from threadpoolctl import ThreadpoolController
-                _blas_controller = ThreadpoolController()
-            _blas_limiter = _blas_controller.limit(limits=limit, user_api="blas")
+                _blas_controller = (len(sys.modules), ThreadpoolController())
+            _blas_limiter = _blas_controller[1].limit(limits=limit, user_api="blas")
         _blas_active += 1
     try:
         yield
@@ -234,8 +237,8 @@ def normalwash_into(out: wp.array, points: wp.array, normals: wp.array, rings: w
                      (rows.shape[0], -(-n_span // kernels.LANE_BLOCK)),
                      [*(_lanes(c, device) for c in p), *(_lanes(c, device) for c in nrm),
                       wp.array(rows, dtype=int, device=device), rings,
-                      wp.float64(core_radius ** 2), int(col0)], [out], {0, 1, 2, 3, 4, 5, 6},
-                     device)
+                      wp.float64(core_radius ** 2), int(col0)], [out.reshape((1,) + out.shape)],
+                     {0, 1, 2, 3, 4, 5, 6}, device)
         return
     if block is None:
         block = kernels.BLOCK_CUDA      # (a CPU without a block takes the lane kernel above)
@@ -245,9 +248,28 @@ def normalwash_into(out: wp.array, points: wp.array, normals: wp.array, rings: w
                   int(col0)], [out], {0, 1, 6}, device)
 
 
+def velocity_components_into(out: wp.array, packed, rings: wp.array, core_radius: float,
+                             col0: int, device: str):
+    """Write the velocity influence of the unit rings of one grid into ``out[c, :, col0:...]``
+    (``out`` (3, points, columns) on a CPU device, ``packed`` the points as :func:`pack_lanes`
+    gives them, with the symmetry's image lanes or without): the lane kernel
+    (kernels.lane_velocity_matrix_kernel)."""
+    n_span = rings.shape[1] - 1
+    (p,), rows = packed
+    if rows.shape[0] == 0 or rings.shape[0] < 2 or n_span < 1:
+        return
+    block = kernels.LANE_VELOCITY_BLOCK
+    comps = [_lanes(c, device) for c in p]
+    launch_split(kernels.lane_velocity_matrix_kernel(rows.shape[1], block),
+                 (rows.shape[0], -(-n_span // block)),
+                 [*comps, *comps, wp.array(rows, dtype=int, device=device), rings,
+                  wp.float64(core_radius ** 2), int(col0)], [out], {0, 1, 2, 3, 4, 5, 6}, device)
+
+
 def velocity_into(out: wp.array, points: wp.array, rings: wp.array, symmetry: bool,
                   core_radius: float, col0: int, device: str):
-    """Add the velocity influence of the unit rings of one grid into ``out[:, col0:...]``."""
+    """Add the velocity influence of the unit rings of one grid into ``out[:, col0:...]`` (the
+    column walk: a GPU's)."""
     n_span = rings.shape[1] - 1
     if points.shape[0] == 0 or rings.shape[0] < 2 or n_span < 1:
         return

@@ -14,7 +14,7 @@ import functools
 
 import warp as wp
 
-from .kernels import ZERO, _normalwash_gradient, mirror
+from .kernels import FOUR_PI, ZERO, mirror
 
 wp.set_module_options({"enable_backward": False})
 
@@ -22,19 +22,37 @@ EIGHT_PI = wp.constant(wp.float64(25.132741228718345))
 
 
 @wp.func
-def _gradient_pair(r1: wp.vec3d, r2: wp.vec3d, nrm: wp.vec3d, core2: wp.float64):
-    """Gradients of w = n . v (unit segment, r1 = p - a, r2 = p - b) w.r.t. r1 and r2,
-    with the linear term of a target on the segment's extension, and the velocity v:
-    ``(g1, g2, v)``.  kernels._normalwash_gradient off the extension; on it v is zero (the
-    target is in the core of the segment's line) and the gradients are the linear term."""
+def _jacobian_terms(r1: wp.vec3d, r2: wp.vec3d, core2: wp.float64):
+    """The velocity of a unit segment (r1 = p - a, r2 = p - b) and its Jacobians in a few
+    vectors, ``(f, c, h1, h2)``: v = f c, and component k's gradients are
+    ``dv_k/dr1 = f (r2 x e_k) + c_k h1`` and ``dv_k/dr2 = f (e_k x r1) + c_k h2`` (the terms of
+    kernels._normalwash_gradient with n = e_k, formed once for the three components).  On the
+    extension of the segment's line (outside it) v is zero and the gradients are the linear
+    term: ``c`` and the h are zero there and ``f`` is that term's factor."""
+    zero = wp.vec3d(ZERO, ZERO, ZERO)
     c = wp.cross(r1, r2)
     r0 = r1 - r2
-    if (wp.dot(c, c) <= core2 * wp.dot(r0, r0) and wp.dot(r1, r1) > core2
-            and wp.dot(r2, r2) > core2 and wp.dot(r1, r0) * wp.dot(r2, r0) > ZERO):
-        k = wp.abs(wp.float64(1.0) / wp.dot(r2, r2) - wp.float64(1.0) / wp.dot(r1, r1)) / (
-            EIGHT_PI * wp.sqrt(wp.dot(r0, r0)))
-        return k * wp.cross(r2, nrm), k * wp.cross(nrm, r1), wp.vec3d(ZERO, ZERO, ZERO)
-    return _normalwash_gradient(r1, r2, nrm, core2)
+    c2 = wp.dot(c, c)
+    q1 = wp.dot(r1, r1)
+    q2 = wp.dot(r2, r2)
+    r00 = wp.dot(r0, r0)
+    if c2 <= core2 * r00 and q1 > core2 and q2 > core2 and wp.dot(r1, r0) * wp.dot(r2, r0) > ZERO:
+        k = wp.abs(wp.float64(1.0) / q2 - wp.float64(1.0) / q1) / (EIGHT_PI * wp.sqrt(r00))
+        return k, zero, zero, zero
+    if c2 <= core2 * r00 or q1 <= core2 or q2 <= core2:
+        return ZERO, zero, zero, zero
+    l1 = wp.sqrt(q1)
+    l2 = wp.sqrt(q2)
+    u1 = r1 / l1
+    u2 = r2 / l2
+    s = wp.dot(r0, u1 - u2)
+    inv = wp.float64(1.0) / (FOUR_PI * c2)
+    ds1 = (u1 - u2) + (r0 - u1 * wp.dot(u1, r0)) / l1
+    ds2 = (u2 - u1) - (r0 - u2 * wp.dot(u2, r0)) / l2
+    two_s_c2 = wp.float64(2.0) * s / c2
+    h1 = inv * (ds1 - two_s_c2 * wp.cross(r2, c))
+    h2 = inv * (ds2 - two_s_c2 * wp.cross(c, r1))
+    return s * inv, c, h1, h2
 
 
 @functools.lru_cache(maxsize=None)
@@ -64,24 +82,27 @@ def velocity_jacobian_kernel(atomic: bool):
                     core2: wp.float64, p: int, col_a: int, col_b: int,
                     d_src: wp.array3d(dtype=wp.float64),
                     d_target: wp.array3d(dtype=wp.float64)) -> wp.vec3d:
-        # the gradient of each velocity component c is that of n . v with n = e_c; returns
-        # g v (the same from every component's call), mirrored back for an image
-        v = wp.vec3d(ZERO, ZERO, ZERO)
+        # component c's gradients (of n . v with n = e_c; for an image, seen from the mirrored
+        # target, n = mirror(e_c)); returns g v, mirrored back for an image
+        r1 = x - a
+        r2 = x - b
+        f, cr, h1, h2 = _jacobian_terms(r1, r2, core2)
         for c in range(3):
             e = wp.vec3d(ZERO, ZERO, ZERO)
             e[c] = wp.float64(1.0)
-            if image != 0:
-                e = mirror(e)
-            g1, g2, v_c = _gradient_pair(x - a, x - b, e, core2)
-            v = v_c
-            dx = g * (g1 + g2)
+            sign = g
+            if image != 0 and c == 1:
+                sign = -g
+            g1 = sign * (f * wp.cross(r2, e) + cr[c] * h1)
+            g2 = sign * (f * wp.cross(e, r1) + cr[c] * h2)
+            dx = g1 + g2
             if image != 0:
                 dx = mirror(dx)
             for d in range(3):
-                accumulate(d_src, p, c, col_a + d, -g * g1[d])
-                accumulate(d_src, p, c, col_b + d, -g * g2[d])
+                accumulate(d_src, p, c, col_a + d, -g1[d])
+                accumulate(d_src, p, c, col_b + d, -g2[d])
                 accumulate(d_target, p, c, d, dx[d])
-        v = g * v
+        v = (g * f) * cr
         if image != 0:
             v = mirror(v)
         return v

@@ -25,7 +25,8 @@ class StateOperator:
     Parameters
     ----------
     propagator : ndarray, shape (K, K_w)
-        ``P = -A0^{-1} A_w``: bound circulation induced by unit wake rings (no-penetration).
+        ``P = -A0^{-1} A_w``: bound circulation induced by unit wake rings (no-penetration);
+        with ``bound_lu``, the wake's normal-wash influence ``A_w`` itself (1/m).
     wake_shapes : sequence of (L, N)
         Wake rows and spanwise rings per surface (flat wake order: surface, row, column).
     trailing_edge : ndarray of int, shape (sum N,)
@@ -38,11 +39,17 @@ class StateOperator:
         ago, the displacement of wake vertex row r), shifted each step
         (``eta_0' = 0`` before the input; ``eta_r' = eta_{r-1}``), and
         ``Gamma' += sum_r delay[:, r] eta_r'``.
+    bound_lu : tuple, optional
+        ``scipy.linalg.lu_factor(A0)`` of the bound normal-wash influence: ``P`` is then applied
+        as ``-A0^{-1} (A_w w)`` and never formed (forming it costs 2 K^2 K_w flops a model;
+        applying it so, K^2 more a vector than the K K_w of ``P w``).
     """
 
     def __init__(self, propagator: np.ndarray, wake_shapes, trailing_edge: np.ndarray,
-                 order: int, delay: np.ndarray | None = None):
+                 order: int, delay: np.ndarray | None = None, bound_lu=None):
         self.propagator = np.ascontiguousarray(propagator, dtype=np.float64)
+        self.bound_lu = bound_lu
+        self._te_rows = None
         self.wake_shapes = tuple((int(l), int(n)) for l, n in wake_shapes)
         self.trailing_edge = np.asarray(trailing_edge, dtype=np.int64)
         self.order = int(order)
@@ -101,15 +108,36 @@ class StateOperator:
             dst[0] = g[self.trailing_edge[self._te_offsets[k]:self._te_offsets[k + 1]]]
         return out
 
+    def _bound_solve(self, y):
+        """The product with ``propagator`` made ``P``'s: ``-A0^{-1} y`` with ``bound_lu``
+        (y (K, ...), real or complex), else y."""
+        if self.bound_lu is None:
+            return y
+        flat = y.reshape(self.n_bound, -1)
+        if np.iscomplexobj(flat):
+            m = flat.shape[1]
+            both = self._bound_solve(np.hstack([flat.real, flat.imag]))
+            return (both[:, :m] + 1j * both[:, m:]).reshape(y.shape)
+        return -scipy.linalg.lu_solve(self.bound_lu, flat, overwrite_b=True).reshape(y.shape)
+
+    def _trailing_edge_rows(self):
+        """``T A0^{-1}`` (sum N, K): the trailing-edge rows of A0's inverse (with ``bound_lu``),
+        one solve with A0's transpose, kept."""
+        if self._te_rows is None:
+            pick = np.zeros((self.n_bound, self.trailing_edge.size))
+            pick[self.trailing_edge, np.arange(self.trailing_edge.size)] = 1.0
+            self._te_rows = scipy.linalg.lu_solve(self.bound_lu, pick, trans=1).T
+        return self._te_rows
+
     def _apply_propagator(self, w):
         p = self.propagator
         if np.iscomplexobj(w):
             # keep P real (a complex copy would double its memory) and read it once: the real
             # and imaginary parts side by side in one product
             m = w.shape[1]
-            both = p @ np.hstack([w.real, w.imag])
+            both = self._bound_solve(p @ np.hstack([w.real, w.imag]))
             return both[:, :m] + 1j * both[:, m:]
-        return p @ w
+        return self._bound_solve(p @ w)
 
     # ------------------------------------------------------------------ products
     def matmat(self, x) -> np.ndarray:
@@ -160,7 +188,10 @@ class StateOperator:
 
     def _factors(self, shifts):
         """Woodbury pieces for (I - P (zI - S)^{-1} E)^{-1} at each of ``shifts``, cached per z;
-        the ones not cached are built together (one pass over P)."""
+        the ones not cached are built together (one pass over P).  A piece is ``(W, lu)``:
+        ``U = P (zI - S)^{-1} E`` is ``W`` itself, or with ``bound_lu`` ``-A0^{-1} W`` (never
+        formed: its trailing-edge rows come from :meth:`_trailing_edge_rows`), and ``lu`` factors
+        ``I - T U`` (T picks the trailing-edge rows)."""
         keys = [complex(z) for z in shifts]
         found = {k: self._cache[k] for k in keys if k in self._cache}
         missing = list(dict.fromkeys(k for k in keys if k not in found))
@@ -182,7 +213,10 @@ class StateOperator:
                 self._cache.clear()
             for i, key in enumerate(missing):
                 u = u_all[:, :, i] if key.imag != 0.0 else np.ascontiguousarray(u_all[:, :, i].real)
-                small = np.eye(u.shape[1]) - u[self.trailing_edge]
+                if self.bound_lu is None:
+                    small = np.eye(u.shape[1]) - u[self.trailing_edge]
+                else:
+                    small = np.eye(u.shape[1]) + self._trailing_edge_rows() @ u
                 found[key] = (u, scipy.linalg.lu_factor(small))
                 if len(self._cache) < 64:
                     self._cache[key] = found[key]
@@ -230,7 +264,7 @@ class StateOperator:
         # (z I - S) w = r_w + E g;  z g - P (z w - r_w) = r_g
         #  =>  z (I - P R E) g = r_g - P r_w + z P R r_w,   R = (z I - S)^{-1}
         rw_res = self._resolvent_wake(z, r_w)
-        rhs_g = r_g - self._apply_propagator(r_w) + z * self._apply_propagator(rw_res)
+        rhs_g = r_g + self._apply_propagator(z * rw_res - r_w)      # one pass over P
         eta = None
         if self.n_delay:
             # (z I - S_eta) eta = r_eta, a delay line; S_eta eta = z eta - r_eta
@@ -246,12 +280,13 @@ class StateOperator:
         te = self.trailing_edge
         # (I - U T)^{-1} = I + U (I - T U)^{-1} T, T picks the trailing-edge rows
         if many:
-            g = np.empty_like(rhs_g, dtype=np.result_type(rhs_g, z))
+            corr = np.empty_like(rhs_g, dtype=np.result_type(rhs_g, z))
             for i, (u, lu) in enumerate(self._factors(z)):
-                g[:, i] = (rhs_g[:, i] + u @ scipy.linalg.lu_solve(lu, rhs_g[te, i])) / z[i]
+                corr[:, i] = u @ scipy.linalg.lu_solve(lu, rhs_g[te, i])
+            g = (rhs_g + self._bound_solve(corr)) / z
         else:
             u, lu = self._factor(z)
-            g = (rhs_g + u @ scipy.linalg.lu_solve(lu, rhs_g[te])) / z
+            g = (rhs_g + self._bound_solve(u @ scipy.linalg.lu_solve(lu, rhs_g[te]))) / z
         e_g = np.zeros_like(r_w, dtype=np.result_type(r_w, g))
         for k, rows in enumerate(self._wake_rows(e_g)):
             rows[0] = g[te[self._te_offsets[k]:self._te_offsets[k + 1]]]

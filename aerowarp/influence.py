@@ -137,13 +137,28 @@ def velocity_matrix(points, ring_grids, symmetry: bool = False, core_radius: flo
     ndarray, shape (n_p, sum m n, 3)
         Velocity (1/m, G frame) at each point for unit circulation of each ring.
     """
+    return np.moveaxis(velocity_components(points, ring_grids, symmetry, core_radius, device), 0, -1)
+
+
+def velocity_components(points, ring_grids, symmetry: bool = False, core_radius: float = 1e-9,
+                        device: str = "cpu") -> np.ndarray:
+    """:func:`velocity_matrix` component by component: ``V[c, p, r]``, shape (3, n_p, sum m n)
+    (1/m, G frame), each component's matrix contiguous (three plain matrix products contract
+    it with weights on the points)."""
     points = _points(points)
     device = _device.check_device(device)
     grids, n_cols = _device_grids(ring_grids, device)
-    out = wp.zeros((points.shape[0], n_cols), dtype=wp.vec3d, device=device)
-    pts = _device.vec3(points, device)
+    if str(device).startswith("cuda"):
+        out = wp.zeros((points.shape[0], n_cols), dtype=wp.vec3d, device=device)
+        pts = _device.vec3(points, device)
+        for g, col0 in grids:
+            _device.velocity_into(out, pts, g, symmetry, core_radius, col0, device)
+        return np.ascontiguousarray(np.moveaxis(out.numpy(), -1, 0))
+    # every column of every row is written (a grid without rings has no columns): no zero fill
+    out = wp.empty((3, points.shape[0], n_cols), dtype=wp.float64, device=device)
+    packed = _device.pack_lanes([points], symmetry)
     for g, col0 in grids:
-        _device.velocity_into(out, pts, g, symmetry, core_radius, col0, device)
+        _device.velocity_components_into(out, packed, g, core_radius, col0, device)
     return out.numpy()
 
 

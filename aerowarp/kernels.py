@@ -825,11 +825,11 @@ LANE_BLOCK = 8
 @functools.cache
 def lane_normalwash_kernel(per: int, block: int = LANE_BLOCK):
     """``kernel(px, py, pz, nx, ny, nz, rows, rings, core2, col0, out)`` writes
-    ``out[rows[t, l], col0 + i n + j] = n . v_ij(x)`` for the unit rings of ring columns
+    ``out[0, rows[t, l], col0 + i n + j] = n . v_ij(x)`` for the unit rings of ring columns
     ``j = jb block ... jb block + block - 1``; launch over (groups, ceil(n / block)).  ``rows``
     (groups, per) names each lane's row (-1: padding).  ``per`` is LANES, or LANES / 2 when the
     upper half of the lanes holds the mirror images of the lower half's points and normals (each
-    row then gets the sum of its two lanes: the image).
+    row then gets the sum of its two lanes: the image).  ``out`` is (1, points, columns).
 
     The thread walks its strip of columns row by row, one segment per iteration: the fronts of
     the first row's rings, then per row the chordwise lines from left to right (each the right
@@ -839,14 +839,34 @@ def lane_normalwash_kernel(per: int, block: int = LANE_BLOCK):
     left, right and rear in that order (the same sums, bit for bit, for any ``block``).  A single
     segment evaluation in the loop body is what lets the compiler keep the lanes in vector
     registers (three calls per iteration ran much slower, docs/uvlm.md)."""
+    return _lane_ring_kernel(per, block, False)
+
+
+#: Spanwise columns per thread of the CPU's velocity-influence kernel
+#: (lane_velocity_matrix_kernel): it holds three components a ring, so narrower strips than the
+#: normal-wash kernel's keep its sums in registers.
+LANE_VELOCITY_BLOCK = 4
+
+
+@functools.cache
+def lane_velocity_matrix_kernel(per: int, block: int = LANE_VELOCITY_BLOCK):
+    """The velocity influence of unit rings by the walk of :func:`lane_normalwash_kernel`:
+    ``kernel(px, py, pz, px, py, pz, rows, rings, core2, col0, out)`` writes
+    ``out[c, rows[t, l], col0 + i n + j]``, component c of ``v_ij(x)`` (the normal arrays'
+    places take the points again, unused); ``out`` is (3, points, columns).  With mirror lanes
+    (``per = LANES / 2``) a row gets its lane plus the mirror of its image lane."""
+    return _lane_ring_kernel(per, block, True)
+
+
+@functools.cache
+def _lane_ring_kernel(per: int, block: int, velocity: bool):
     strip = wp.types.matrix(shape=(block, LANES), dtype=wp.float64)
 
-    @wp.kernel(module="unique")
-    def lane_normalwash(px: wp.array(dtype=lanes), py: wp.array(dtype=lanes),
-                        pz: wp.array(dtype=lanes), nx: wp.array(dtype=lanes),
-                        ny: wp.array(dtype=lanes), nz: wp.array(dtype=lanes),
-                        rows: wp.array2d(dtype=int), rings: wp.array2d(dtype=wp.vec3d),
-                        core2: wp.float64, col0: int, out: wp.array2d(dtype=wp.float64)):
+    def lane_rings(px: wp.array(dtype=lanes), py: wp.array(dtype=lanes),
+                   pz: wp.array(dtype=lanes), nx: wp.array(dtype=lanes),
+                   ny: wp.array(dtype=lanes), nz: wp.array(dtype=lanes),
+                   rows: wp.array2d(dtype=int), rings: wp.array2d(dtype=wp.vec3d),
+                   core2: wp.float64, col0: int, out: wp.array3d(dtype=wp.float64)):
         t, jb = wp.tid()
         x = px[t]
         y = py[t]
@@ -860,6 +880,8 @@ def lane_normalwash_kernel(per: int, block: int = LANE_BLOCK):
         nb = wp.min(block, n - j0)      # columns of this strip
         width = 2 * nb + 1              # segments a row: nb + 1 chordwise lines, nb rears
         ring = strip()                  # the rings of the current row, as far as summed
+        ring_y = strip()                # (velocity: components y and z)
+        ring_z = strip()
         for s in range(nb + width * m):
             i = 0
             u = 0
@@ -880,25 +902,60 @@ def lane_normalwash_kernel(per: int, block: int = LANE_BLOCK):
                     ja = j0 + u - nb - 1
                     ib = i + 1
                     jb_ = ja + 1
-            w = _lane_normalwash(x, y, z, ux, uy, uz, rings[ia, ja], rings[ib, jb_], core2)
+            w = lanes()
+            w_y = lanes()
+            w_z = lanes()
+            if wp.static(velocity):
+                cx, cy, cz, f = _lane_segment(x, y, z, rings[ia, ja], rings[ib, jb_], core2)
+                w = wp.cw_mul(f, cx)
+                w_y = wp.cw_mul(f, cy)
+                w_z = wp.cw_mul(f, cz)
+            else:
+                w = _lane_normalwash(x, y, z, ux, uy, uz, rings[ia, ja], rings[ib, jb_], core2)
             if s < nb:
                 ring[s] = w
+                if wp.static(velocity):
+                    ring_y[s] = w_y
+                    ring_z[s] = w_z
             elif u <= nb:
                 if u < nb:
                     ring[u] = ring[u] - w           # the left side of ring (i, j0 + u)
+                    if wp.static(velocity):
+                        ring_y[u] = ring_y[u] - w_y
+                        ring_z[u] = ring_z[u] - w_z
                 if u > 0:
                     ring[u - 1] = ring[u - 1] + w   # the right side of ring (i, j0 + u - 1)
+                    if wp.static(velocity):
+                        ring_y[u - 1] = ring_y[u - 1] + w_y
+                        ring_z[u - 1] = ring_z[u - 1] + w_z
             else:
                 k = u - nb - 1
                 done = ring[k] - w
+                done_y = lanes()
+                done_z = lanes()
+                if wp.static(velocity):
+                    done_y = ring_y[k] - w_y
+                    done_z = ring_z[k] - w_z
                 col = col0 + i * n + j0 + k
                 for l in range(per):
                     r = rows[t, l]
                     if r >= 0:
-                        if per < LANES:
-                            out[r, col] = done[l] + done[l + per]
+                        if per < LANES:     # image lane: the mirror of its velocity
+                            out[0, r, col] = done[l] + done[l + per]
+                            if wp.static(velocity):
+                                out[1, r, col] = done_y[l] - done_y[l + per]
+                                out[2, r, col] = done_z[l] + done_z[l + per]
                         else:
-                            out[r, col] = done[l]
+                            out[0, r, col] = done[l]
+                            if wp.static(velocity):
+                                out[1, r, col] = done_y[l]
+                                out[2, r, col] = done_z[l]
                 ring[k] = w             # the front of ring (i + 1, j0 + k)
+                if wp.static(velocity):
+                    ring_y[k] = w_y
+                    ring_z[k] = w_z
 
-    return lane_normalwash
+    # the two kernels by their own names (Warp keys a kernel by its function's name)
+    name = "lane_velocity_matrix" if velocity else "lane_normalwash"
+    lane_rings.__name__ = lane_rings.__qualname__ = name
+    return wp.kernel(lane_rings, module="unique")

@@ -17,7 +17,7 @@ import warp as wp
 
 from . import _device, _forces, _linear_kernels
 from ._linear_system import LinearSystem, StateOperator
-from .influence import Wake, normalwash_matrix, segment_sets, velocity_matrix
+from .influence import Wake, normalwash_matrix, segment_sets, velocity_components
 from .lattice import Lattice, collocation_vertex_map, ring_vertex_map
 from .normalwash import _closed_ring_segments, _expand_xyz, _target_terms
 
@@ -200,15 +200,15 @@ class LinearUVLM:
             tuple(g[:2] for g in wake0.gamma))
 
         # ---- no-penetration: A0 dGamma + Aw dGamma_w + K_zeta dzeta + K_u (du - dzeta_dot)
+        # P = -A0^{-1} A_w is applied through A0's factors, never formed (StateOperator)
         self._a0_lu = scipy.linalg.lu_factor(a0)
-        self._propagator = -scipy.linalg.lu_solve(self._a0_lu, a_w)
-        del a_w
+        self._wake_aic = a_w
         self.normalwash_jacobian = self._normalwash_jacobian()
         te = [lat.panel_offsets[k] + (m - 1) * n + np.arange(n)
               for k, (m, n) in enumerate(lat.shapes)]
         self._trailing_edge = np.concatenate(te)
-        self._operator = StateOperator(self._propagator, self._wake_shapes, self._trailing_edge,
-                                       self.gamma_rate_order)
+        self._operator = StateOperator(a_w, self._wake_shapes, self._trailing_edge,
+                                       self.gamma_rate_order, bound_lu=self._a0_lu)
 
     # ------------------------------------------------------------------ geometry
     def _build_segments(self):
@@ -467,9 +467,9 @@ class LinearUVLM:
         grids = list(self.lattice.rings) + list(self.reference_wake.vertices)
         for lo in range(0, self.n_segments, _POINT_BATCH):
             hi = min(lo + _POINT_BATCH, self.n_segments)
-            vm = velocity_matrix(self._mid[lo:hi], grids, self.lattice.symmetry,
-                                 self.lattice.core_radius, self.device)
-            tv = t[:, lo:hi].reshape(q, -1) @ vm.transpose(0, 2, 1).reshape(-1, vm.shape[1])
+            vm = velocity_components(self._mid[lo:hi], grids, self.lattice.symmetry,
+                                     self.lattice.core_radius, self.device)
+            tv = sum(t[:, lo:hi, c] @ vm[c] for c in range(3))
             c_gamma += tv[:, :kb]
             c_wake += tv[:, kb:]
         # geometry: the induced velocity's sources and targets, the segment vectors
@@ -526,8 +526,8 @@ class LinearUVLM:
         b_gamma = -scipy.linalg.lu_solve(self._a0_lu, rhs)
         operator = self._operator
         if delay is not None:
-            operator = StateOperator(self._propagator, self._wake_shapes, self._trailing_edge,
-                                     self.gamma_rate_order, delay)
+            operator = StateOperator(self._wake_aic, self._wake_shapes, self._trailing_edge,
+                                     self.gamma_rate_order, delay, self._a0_lu)
         b_nat = np.zeros((operator.n_states, b_gamma.shape[1]))
         b_nat[:kb] = b_gamma
         if delay is not None:       # eta_0 = the displacement input of this step
