@@ -444,9 +444,9 @@ def _normalwash_gradient(r1: wp.vec3d, r2: wp.vec3d, nrm: wp.vec3d, core2: wp.fl
     and the velocity v itself: ``(g1, g2, v)``.
 
     w = (n . c) s / (4 pi |c|^2), c = r1 x r2, s = (r1 - r2) . (r1/|r1| - r2/|r2|).  The form of
-    the analytic derivatives (the kernel :func:`normalwash_gradient`, and through
-    ``_linear_kernels._gradient_pair`` the linear UVLM's velocity Jacobian); ``v`` is
-    :func:`segment_velocity` bit for bit (the same operations), so those kernels take the
+    the analytic derivatives of the kernel :func:`normalwash_gradient` (the linear UVLM's velocity
+    Jacobian forms the same terms for three normals at once, ``_linear_kernels._jacobian_terms``);
+    ``v`` is :func:`segment_velocity` bit for bit (the same operations), so that kernel takes the
     velocity from here rather than evaluate the segment twice.
     """
     zero = wp.vec3d(ZERO, ZERO, ZERO)

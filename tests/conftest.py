@@ -1,10 +1,17 @@
 """Shared test settings: a headless plotting backend; tests marked ``gpu`` skip where no CUDA
-device is present."""
+device is present; under pytest-xdist (``-n N``) the workers share the cores."""
+
+import os
 
 import matplotlib
 import pytest
 
 matplotlib.use("Agg")
+
+# each of N xdist workers splits its CPU kernels over its share of the cores (not all of them)
+if os.environ.get("PYTEST_XDIST_WORKER") and not os.environ.get("AEROWARP_CPU_THREADS"):
+    _workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    os.environ["AEROWARP_CPU_THREADS"] = str(max(1, len(os.sched_getaffinity(0)) // max(_workers, 1)))
 
 
 def pytest_collection_modifyitems(config, items):
@@ -20,12 +27,36 @@ def pytest_collection_modifyitems(config, items):
         item.add_marker(skip)
 
 
-def pytest_terminal_summary(terminalreporter):
-    """The bad-input suite's rows by outcome (tests/test_bad_input.py)."""
+def _bad_input_counts() -> dict:
     import sys
 
-    module = sys.modules.get("test_bad_input")
-    counts = getattr(module, "OUTCOMES", None)
+    return dict(getattr(sys.modules.get("test_bad_input"), "OUTCOMES", None) or {})
+
+
+_WORKER_COUNTS: dict = {}
+
+
+def pytest_sessionfinish(session):
+    """An xdist worker hands its bad-input counts to the controller."""
+    if hasattr(session.config, "workeroutput"):
+        session.config.workeroutput["bad_input"] = _bad_input_counts()
+
+
+try:
+    import xdist  # noqa: F401  (its hook exists only with it)
+except ImportError:
+    pass
+else:
+    def pytest_testnodedown(node, error):
+        for key, n in getattr(node, "workeroutput", {}).get("bad_input", {}).items():
+            _WORKER_COUNTS[key] = _WORKER_COUNTS.get(key, 0) + n
+
+
+def pytest_terminal_summary(terminalreporter):
+    """The bad-input suite's rows by outcome (tests/test_bad_input.py), over the xdist workers."""
+    counts = _bad_input_counts()
+    for key, n in _WORKER_COUNTS.items():
+        counts[key] = counts.get(key, 0) + n
     if counts:
         total = sum(counts.values())
         parts = ", ".join(f"{counts.get(k, 0)} {label}" for k, label in
