@@ -170,9 +170,10 @@ def test_grid_walk_velocity_block_sizes_match_rings(device):
 @pytest.mark.parametrize("symmetry", [False, True])
 @pytest.mark.parametrize("n_points", [1, 5, 13, 37])
 def test_cpu_lane_kernels_match_numpy(symmetry, n_points):
-    """The CPU's lane kernels (kernels.lane_normalwash, kernels.lane_velocity: 8 points a
-    thread, or 4 and their images) against the numpy rings, for point counts that leave every
-    kind of remainder, with points on end points, on a segment and inside the core (zero there)."""
+    """The CPU's lane kernels (kernels.lane_normalwash, kernels.lane_velocity,
+    kernels.lane_velocity_matrix: 8 points a thread, or 4 and their images) against the numpy
+    rings, for point counts that leave every kind of remainder, with points on end points, on a
+    segment and inside the core (zero there)."""
     from aerowarp import _device, _forces
     from aerowarp.influence import segment_sets
     rng = np.random.default_rng(10 + n_points)
@@ -193,6 +194,10 @@ def test_cpu_lane_kernels_match_numpy(symmetry, n_points):
     assert np.all(np.isfinite(got))
     np.testing.assert_allclose(got, np.einsum("pk,prk->pr", normals, ref), rtol=1e-11,
                                atol=1e-12 * np.abs(ref).max())
+    # the velocity AIC: 11 columns are two full strips (LANE_VELOCITY_BLOCK = 4) and a part one
+    comps = aerowarp.influence.velocity_components(points, rings, symmetry, CORE, "cpu")
+    assert comps.shape == (3, n_points, lat.n_panels) and comps[0].flags.c_contiguous
+    np.testing.assert_allclose(np.moveaxis(comps, 0, -1), ref, rtol=1e-11, atol=1e-12 * np.abs(ref).max())
     gamma = rng.standard_normal(lat.n_panels)
     (bound,) = segment_sets(lat, gamma, None, "cpu")
     vel = wp.array(np.ones((n_points, 3)), **cpu)      # the kernel adds to it
