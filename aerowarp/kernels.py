@@ -843,8 +843,9 @@ def lane_normalwash_kernel(per: int, block: int = LANE_BLOCK):
 
 
 #: Spanwise columns per thread of the CPU's velocity-influence kernel
-#: (lane_velocity_matrix_kernel): it holds three components a ring, so narrower strips than the
-#: normal-wash kernel's keep its sums in registers.
+#: (lane_velocity_matrix_kernel), which holds three sums a ring: on the AePW3 Pazy lattice with
+#: its 20-chord wake, strips of 2, 4 and 8 columns ran within 4 % of each other and 1 column 40 %
+#: slower; 4 keeps the three strips' registers at half of 8's.
 LANE_VELOCITY_BLOCK = 4
 
 

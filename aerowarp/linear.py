@@ -202,7 +202,6 @@ class LinearUVLM:
         # ---- no-penetration: A0 dGamma + Aw dGamma_w + K_zeta dzeta + K_u (du - dzeta_dot)
         # P = -A0^{-1} A_w is applied through A0's factors, never formed (StateOperator)
         self._a0_lu = scipy.linalg.lu_factor(a0)
-        self._wake_aic = a_w
         self.normalwash_jacobian = self._normalwash_jacobian()
         te = [lat.panel_offsets[k] + (m - 1) * n + np.arange(n)
               for k, (m, n) in enumerate(lat.shapes)]
@@ -526,8 +525,8 @@ class LinearUVLM:
         b_gamma = -scipy.linalg.lu_solve(self._a0_lu, rhs)
         operator = self._operator
         if delay is not None:
-            operator = StateOperator(self._wake_aic, self._wake_shapes, self._trailing_edge,
-                                     self.gamma_rate_order, delay, self._a0_lu)
+            operator = StateOperator(operator.propagator, self._wake_shapes, self._trailing_edge,
+                                     self.gamma_rate_order, delay, operator.bound_lu)
         b_nat = np.zeros((operator.n_states, b_gamma.shape[1]))
         b_nat[:kb] = b_gamma
         if delay is not None:       # eta_0 = the displacement input of this step
