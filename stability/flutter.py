@@ -456,8 +456,9 @@ def flutter_sweep(
     narrowed alike. Each event is then interpolated inside its final bracket
     (:attr:`FlutterEvent.bracket`), and the added speeds are in the result's arrays
     (:attr:`FlutterResult.refined`). A smooth damping needs two to four models per event (from a
-    4 m/s step to 0.05 m/s; bisection would need 7), a bracket the interpolation misleads at
-    most the halvings of bisection, twice. An event the given speeds miss (a mode unstable over less than one step) is not found.
+    4 m/s step to 0.05 m/s; bisection would need 7); where the predictions keep falling to one
+    side of the crossing (a curved damping near the end of a hump) the bracket is also cut from
+    its far side once one end has stayed through three rounds. An event the given speeds miss (a mode unstable over less than one step) is not found.
 
     Parameters
     ----------
@@ -718,7 +719,8 @@ def _assemble(velocities: np.ndarray, results: list, info: dict, model, step: fl
                          verified if estimated else None, shares)
 
 
-def _probes(lo: float, hi: float, speeds: np.ndarray, damping: np.ndarray, tol: float) -> list:
+def _probes(lo: float, hi: float, speeds: np.ndarray, damping: np.ndarray, tol: float,
+            stalled: bool = False) -> list:
     """The speeds at which to look next for a damping's sign change inside the bracket
     ``[lo, hi]``, from the mode's damping at the bracket's ends and the samples next to them
     (``speeds``, ``damping``, increasing speeds): the two speeds ``tol / 2`` either side of the
@@ -727,8 +729,11 @@ def _probes(lo: float, hi: float, speeds: np.ndarray, damping: np.ndarray, tol: 
     shrinks to the side of it. The crossing is the root inside the bracket of the parabola
     through the three samples nearest the linear interpolation's (the samples a round adds sit
     close to the crossing, so the next round's parabola is the better for them), or that linear
-    interpolation. The midpoint where the bracket is at most ``2 tol`` wide or its ends do not
-    change sign (the tracking moved the event)."""
+    interpolation. ``stalled`` (one end of the bracket has stayed through the last three rounds:
+    a curved damping whose predictions fall to one side, each round moving only the near end):
+    the crossing and the midpoint between it and the farther end instead, so that the bracket
+    shrinks from both sides. The midpoint where the bracket is at most ``2 tol`` wide or its
+    ends do not change sign (the tracking moved the event)."""
     width = hi - lo
     ends = damping[[int(np.flatnonzero(speeds == lo)[0]), int(np.flatnonzero(speeds == hi)[0])]]
     if width <= 2 * tol or not np.all(np.isfinite(ends)) or ends[0] * ends[1] >= 0:
@@ -745,7 +750,13 @@ def _probes(lo: float, hi: float, speeds: np.ndarray, damping: np.ndarray, tol: 
         if len(inside) == 1:
             root = inside[0]
     root = min(max(root, lo + 0.5 * tol), hi - 0.5 * tol)
-    return [p for p in (root - 0.5 * tol, root + 0.5 * tol) if lo + 1e-9 * width < p < hi - 1e-9 * width]
+    if stalled:
+        far = lo if root - lo > hi - root else hi
+        return sorted([root, 0.5 * (root + far)])
+    # a hair under tol apart: a pair that brackets the crossing is done (exactly tol apart,
+    # rounding could leave it wider than tol, and cost another round)
+    half = 0.5 * tol * (1.0 - 1e-9)
+    return [p for p in (root - half, root + half) if lo + 1e-9 * width < p < hi - 1e-9 * width]
 
 
 def _refine_events(velocities: np.ndarray, results: list, states: list, compute, tol: float, model, bar):
@@ -768,6 +779,7 @@ def _refine_events(velocities: np.ndarray, results: list, states: list, compute,
     v, res, sts = [float(x) for x in velocities], list(results), list(states)
     added = [False] * len(v)
     widest = float(np.max(np.diff(v)))
+    kept = {}
     rounds = 2 * int(np.ceil(np.log2(max(widest / tol, 1.0)))) + 2
     for _ in range(rounds):
         with warnings.catch_warnings():     # the final assembly warns
@@ -777,10 +789,13 @@ def _refine_events(velocities: np.ndarray, results: list, states: list, compute,
                 if e.bracket is not None and e.bracket[1] - e.bracket[0] > tol}
         if not wide:
             break
+        # the rounds each bracket's end has stayed (kept four rounds: three pairs fell short of it)
+        kept = {(mode, end): kept.get((mode, end), 0) + 1 for (lo, hi), mode in wide for end in (lo, hi)}
         probes = set()
         for (lo, hi), mode in wide:
             near = slice(max(v.index(lo) - 1, 0), v.index(hi) + 2)     # the ends and their neighbours
-            probes.update(_probes(lo, hi, np.array(v[near]), sweep.damping[near, mode], tol))
+            stalled = max(kept[(mode, lo)], kept[(mode, hi)]) >= 4
+            probes.update(_probes(lo, hi, np.array(v[near]), sweep.damping[near, mode], tol, stalled))
         mids = sorted(probes)
         bar.total = bar.n + len(mids)
         bar.refresh()

@@ -76,17 +76,17 @@ def test_refined_events_of_the_deformed_pazy_at_5_deg_match_a_fine_sweep():
     res = stability.flutter_sweep(wing, np.arange(30.0, 58.0 + 1e-9, 4.0), refine=True, **kw)
     _check_refined(res, 0.05)
     assert [e.kind for e in res.onsets] == ["onset", "restabilisation"]
-    # measured: 8 coarse speeds + 11 refined (5 for the onset, 6 for the restabilisation) = 19
-    # linear models (bisection: 8 + 14 = 22), against 113 for a uniform 0.25 m/s sweep over
-    # 30-58 m/s (22 for the two 1 m/s windows at 0.1 m/s below)
+    # measured: 8 coarse speeds + 12 refined (three pairs for each event) = 20 linear models
+    # (bisection: 8 + 14 = 22), against 113 for a uniform 0.25 m/s sweep over 30-58 m/s (22 for
+    # the two 1 m/s windows at 0.1 m/s below)
     assert res.velocities.size <= 20
     for e in res.onsets:
         centre = 0.1 * round(e.speed / 0.1)
         fine = stability.flutter_sweep(wing, np.arange(centre - 0.5, centre + 0.5 + 1e-9, 0.1), **kw)
         ref = _match(fine.onsets, e.kind, e.speed)
         assert abs(e.speed - ref.speed) < 0.1
-        # measured: onset 37.2437 against 37.2545 m/s (0.011 off), restabilisation 49.1889
-        # against 49.1904 m/s (0.0015 off)
+        # measured: onset 37.2489 against 37.2545 m/s (0.0056 off), restabilisation 49.1881
+        # against 49.1904 m/s (0.0023 off)
         assert abs(e.frequency_hz - ref.frequency_hz) < 0.05      # measured: within 0.0066 Hz
         assert abs(e.tip_deflection - ref.tip_deflection) < 1e-3  # measured: within 5.3e-5 m
         # the same mode by its shape there (the labels of mode_types are those of each sweep's
