@@ -232,7 +232,6 @@ def test_a_map_survives_a_killed_worker(wing, serial_map, tmp_path):
         xr.testing.assert_identical(result.result(wing.name, alpha), serial_map.result(wing.name, alpha))
 
 
-@pytest.mark.slow
 def _worker_settings():
     import dask
 
@@ -241,6 +240,7 @@ def _worker_settings():
             dask.config.get("distributed.admin.system-monitor.interval"))
 
 
+@pytest.mark.slow
 def test_a_local_clients_workers_share_the_cores(monkeypatch):
     pytest.importorskip("dask.distributed")
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
