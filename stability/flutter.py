@@ -445,10 +445,11 @@ def flutter_sweep(
     once, at the median speed, and rescales that model to every speed
     (:func:`~stability.aeroelastic.rescaled`).
 
-    ``refine=True`` then narrows every event's bracket (the two speeds around it): models are
-    made at the two speeds ``refine_tol / 2`` either side of the crossing interpolated from the
-    bracket's damping, or at its midpoint where the bracket is at most ``2 refine_tol`` wide or
-    the interpolation cannot be trusted (deformed: each static equilibrium continued from the
+    ``refine=True`` then narrows every event's bracket (the two speeds around it): a model is
+    made at the crossing interpolated from the damping around the bracket where the curvature
+    moves that prediction by more than ``refine_tol / 2``, else at the two speeds
+    ``refine_tol / 2`` either side of it, or at the bracket's midpoint where it is at most
+    ``2 refine_tol`` wide or the interpolation cannot be trusted (deformed: each static equilibrium continued from the
     lower bracketing speed's, the direction the sweep came from; undeformed: the rescaled
     model); the modes are tracked again over all the speeds so far and the part that holds the
     sign change is kept, until every bracket is at most ``refine_tol`` wide. All events are
@@ -729,7 +730,11 @@ def _probes(lo: float, hi: float, speeds: np.ndarray, damping: np.ndarray, tol: 
     shrinks to the side of it. The crossing is the root inside the bracket of the parabola
     through the three samples nearest the linear interpolation's (the samples a round adds sit
     close to the crossing, so the next round's parabola is the better for them), or that linear
-    interpolation. ``stalled`` (one end of the bracket has stayed through the last three rounds:
+    interpolation. Where the parabola's root is more than ``tol / 2`` from the linear one, the
+    prediction is not good to ``tol / 2`` either (of the first predictions across 4 m/s on the
+    Pazy, most were 0.1-2 m/s off): the one speed of the crossing instead, whose model then
+    sits near it for the next parabola (a crossing found within ``tol`` of it is bracketed by
+    one more model). ``stalled`` (one end of the bracket has stayed through the last three rounds:
     a curved damping whose predictions fall to one side, each round moving only the near end):
     the crossing and the midpoint between it and the farther end instead, so that the bracket
     shrinks from both sides. The midpoint where the bracket is at most ``2 tol`` wide or its
@@ -738,7 +743,7 @@ def _probes(lo: float, hi: float, speeds: np.ndarray, damping: np.ndarray, tol: 
     ends = damping[[int(np.flatnonzero(speeds == lo)[0]), int(np.flatnonzero(speeds == hi)[0])]]
     if width <= 2 * tol or not np.all(np.isfinite(ends)) or ends[0] * ends[1] >= 0:
         return [0.5 * (lo + hi)]
-    root = lo + width * ends[0] / (ends[0] - ends[1])
+    root = linear = lo + width * ends[0] / (ends[0] - ends[1])
     usable = np.isfinite(damping)
     if np.count_nonzero(usable) >= 3:
         x, d = speeds[usable], damping[usable]
@@ -749,10 +754,17 @@ def _probes(lo: float, hi: float, speeds: np.ndarray, damping: np.ndarray, tol: 
         inside = [r.real for r in np.atleast_1d(roots) if abs(r.imag) <= 1e-12 * width and lo < r.real < hi]
         if len(inside) == 1:
             root = inside[0]
+    # how far the curvature moved the prediction: where more than tol / 2, the parabola's own
+    # error is likely of that order too, and a pair around it would most often fall to one side
+    uncertain = abs(root - linear) > 0.5 * tol
     root = min(max(root, lo + 0.5 * tol), hi - 0.5 * tol)
     if stalled:
         far = lo if root - lo > hi - root else hi
         return sorted([root, 0.5 * (root + far)])
+    if uncertain:
+        # one model there: the bracket's new end sits near the crossing, the next parabola
+        # through it is the better, and a crossing found within tol of it needs one more model
+        return [root]
     # a hair under tol apart: a pair that brackets the crossing is done (exactly tol apart,
     # rounding could leave it wider than tol, and cost another round)
     half = 0.5 * tol * (1.0 - 1e-9)
@@ -789,7 +801,7 @@ def _refine_events(velocities: np.ndarray, results: list, states: list, compute,
                 if e.bracket is not None and e.bracket[1] - e.bracket[0] > tol}
         if not wide:
             break
-        # the rounds each bracket's end has stayed (kept four rounds: three pairs fell short of it)
+        # the rounds each bracket's end has stayed (kept four rounds: three rounds fell short of it)
         kept = {(mode, end): kept.get((mode, end), 0) + 1 for (lo, hi), mode in wide for end in (lo, hi)}
         probes = set()
         for (lo, hi), mode in wide:

@@ -76,8 +76,8 @@ def test_refined_events_of_the_deformed_pazy_at_5_deg_match_a_fine_sweep():
     res = stability.flutter_sweep(wing, np.arange(30.0, 58.0 + 1e-9, 4.0), refine=True, **kw)
     _check_refined(res, 0.05)
     assert [e.kind for e in res.onsets] == ["onset", "restabilisation"]
-    # measured: 8 coarse speeds + 12 refined (three pairs for each event) = 20 linear models
-    # (bisection: 8 + 14 = 22), against 113 for a uniform 0.25 m/s sweep over 30-58 m/s (22 for
+    # measured: 8 coarse speeds + 12 refined (six for each event: one model at each uncertain
+    # prediction, a pair around a sure one) = 20 linear models (bisection: 8 + 14 = 22), against 113 for a uniform 0.25 m/s sweep over 30-58 m/s (22 for
     # the two 1 m/s windows at 0.1 m/s below)
     assert res.velocities.size <= 20
     for e in res.onsets:
@@ -85,10 +85,10 @@ def test_refined_events_of_the_deformed_pazy_at_5_deg_match_a_fine_sweep():
         fine = stability.flutter_sweep(wing, np.arange(centre - 0.5, centre + 0.5 + 1e-9, 0.1), **kw)
         ref = _match(fine.onsets, e.kind, e.speed)
         assert abs(e.speed - ref.speed) < 0.1
-        # measured: onset 37.2489 against 37.2545 m/s (0.0056 off), restabilisation 49.1881
-        # against 49.1904 m/s (0.0023 off)
-        assert abs(e.frequency_hz - ref.frequency_hz) < 0.05      # measured: within 0.0066 Hz
-        assert abs(e.tip_deflection - ref.tip_deflection) < 1e-3  # measured: within 5.3e-5 m
+        # measured: onset 37.2378 against 37.2564 m/s (0.0186 off), restabilisation 49.1893
+        # against 49.1893 m/s (4e-5 off)
+        assert abs(e.frequency_hz - ref.frequency_hz) < 0.05      # measured: within 0.012 Hz
+        assert abs(e.tip_deflection - ref.tip_deflection) < 1e-3  # measured: within 9.2e-5 m
         # the same mode by its shape there (the labels of mode_types are those of each sweep's
         # first speed, and this mode changes type on the way: T1 at 30 m/s, at the
         # restabilisation 0.38 bending, 0.34 torsion, 0.27 in-plane)
