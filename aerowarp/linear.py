@@ -53,6 +53,101 @@ def _dense(matrix) -> np.ndarray:
     return matrix.toarray() if sp.issparse(matrix) else np.asarray(matrix)
 
 
+class _LaneBatch:
+    """A batch of points for the CPU's lane kernel of the velocity Jacobian
+    (:func:`aerowarp._linear_kernels.lane_velocity_jacobian`): LANES points a thread, the
+    batch padded with copies of its last point; the outputs on the host are (3, columns,
+    padded points), the points last and contiguous."""
+
+    def __init__(self, points: np.ndarray, device: str, wake_inputs: list):
+        lanes = _linear_kernels.LANES
+        self.device = device
+        self._wake_inputs = wake_inputs
+        self.size = points.shape[0]
+        self.groups = -(-self.size // lanes)
+        self.padded = self.groups * lanes
+        take = np.minimum(np.arange(self.padded), self.size - 1)
+        packed = np.asarray(points, dtype=np.float64)[take].reshape(self.groups, lanes, 3)
+        self._coords = [wp.array(np.ascontiguousarray(packed[:, :, d]), dtype=_linear_kernels.lanes,
+                                 device=device) for d in range(3)]
+        self._ids = wp.array(np.arange(self.groups, dtype=np.int32), dtype=int, device=device)
+        self._target = self.zeros(3)
+        self._velocity = wp.zeros((3, self.groups), dtype=_linear_kernels.lanes, device=device)
+
+    def zeros(self, columns: int) -> wp.array:
+        return wp.zeros((3, columns, self.groups), dtype=_linear_kernels.lanes, device=self.device)
+
+    def launch(self, rings, seg_gamma, vertex0: int, symmetry: int, core2, d_src) -> None:
+        _device.launch_split(_linear_kernels.lane_velocity_jacobian, self.groups,
+                             [self._ids, *self._coords, rings, seg_gamma, symmetry, core2, vertex0],
+                             [d_src, self._target, self._velocity], {0, 1, 2, 3}, self.device)
+
+    def host(self, d_src) -> np.ndarray:
+        """(3, columns, padded points)."""
+        return d_src.numpy().reshape(3, -1, self.padded)
+
+    def wake_rows(self, d_wake, n_rows: int, n: int, surface: int):
+        """Of the wake grid of ``surface``: its row 0 (3, 3 (n + 1), padded points) and, with
+        a wake input (3 (n + 1), p) for it, the later rows times that input (points, 3,
+        n_rows - 1, p), else None."""
+        rows = self.host(d_wake).reshape(3, n_rows, 3 * (n + 1), self.padded)
+        rest = None
+        wake_input = self._wake_inputs[surface]
+        if wake_input is not None:
+            rest = np.stack([np.matmul(wake_input.T, rows[c, 1:]) for c in range(3)])
+            rest = rest.transpose(3, 0, 1, 2)[:self.size]
+        return rows[:, 0], rest
+
+    def target(self):
+        """dv/dx (points, 3, 3) and v (points, 3)."""
+        grad = self._target.numpy().reshape(3, 3, self.padded)[:, :, :self.size].transpose(2, 0, 1)
+        vel = self._velocity.numpy().reshape(3, self.padded)[:, :self.size].T
+        return grad, vel
+
+
+class _ColumnBatch:
+    """A batch of points for the GPU's velocity-Jacobian kernel (a thread a point and a
+    spanwise column, atomic sums), the wake's rows contracted on the device; the same views
+    on the host as :class:`_LaneBatch`'s (no padding)."""
+
+    def __init__(self, points: np.ndarray, device: str, row_eye: list, wake_inputs):
+        self.device = device
+        self.size = self.padded = points.shape[0]
+        self._points = _device.vec3(points, device)
+        self._row_eye, self._wake_inputs = row_eye, wake_inputs
+        self._kernel = _linear_kernels.velocity_jacobian_kernel(True)
+        self._target = wp.zeros((self.size, 3, 3), dtype=wp.float64, device=device)
+        self._velocity = wp.zeros((self.size, 3), dtype=wp.float64, device=device)
+
+    def zeros(self, columns: int) -> wp.array:
+        return wp.zeros((self.size, 3, columns), dtype=wp.float64, device=self.device)
+
+    def launch(self, rings, seg_gamma, vertex0: int, symmetry: int, core2, d_src) -> None:
+        _device.launch_split(self._kernel, (self.size, rings.shape[1]),
+                             [self._points, rings, seg_gamma, symmetry, core2, vertex0, 1],
+                             [d_src, self._target, self._velocity], {0, 7, 8, 9}, self.device)
+
+    def host(self, d_src) -> np.ndarray:
+        return d_src.numpy().transpose(1, 2, 0)
+
+    def wake_rows(self, d_wake, n_rows: int, n: int, surface: int):
+        b, dev = self.size, self.device
+        first = wp.zeros((b, 3, 1, 3 * (n + 1)), dtype=wp.float64, device=dev)
+        wp.launch(_linear_kernels.contract_rows, dim=(b, 3, 1),
+                  inputs=[d_wake, 0, 3 * (n + 1), self._row_eye[surface]], outputs=[first], device=dev)
+        rest = None
+        w_in = self._wake_inputs[surface]
+        if w_in is not None:
+            out = wp.zeros((b, 3, n_rows - 1, w_in.shape[1]), dtype=wp.float64, device=dev)
+            wp.launch(_linear_kernels.contract_rows, dim=(b, 3, n_rows - 1),
+                      inputs=[d_wake, 1, 3 * (n + 1), w_in], outputs=[out], device=dev)
+            rest = out.numpy()
+        return first.numpy().reshape(b, 3, -1).transpose(1, 2, 0), rest
+
+    def target(self):
+        return self._target.numpy(), self._velocity.numpy()
+
+
 class LinearUVLM:
     """Linearised discrete-time UVLM about a lattice at rest with a frozen flat wake.
 
@@ -301,13 +396,17 @@ class LinearUVLM:
     def _velocity_jacobians(self, points: np.ndarray, wake_input=None):
         """Batches ``(rows, J, G, v, Jw)`` of the induced velocity's Jacobians at points.
 
-        ``J`` (b, 3, 3 n_v): dv/dzeta through the sources (bound rings and the wake's
-        first row on the trailing-edge ring line); ``G`` (b, 3, 3): dv/dx at the point
-        (``G[p, c]`` the gradient of component c); ``v`` (b, 3) the induced velocity.
-        Reference circulation, frozen.  With ``wake_input`` (3 n_te, p), the map from p
-        reduced inputs to the trailing-edge ring-line displacements (surface, j, xyz),
-        ``Jw`` (b, 3, L + 1, p) is dv/d(wake vertex row r) times that map, rows r >= 1
-        (row 0 is in ``J``); otherwise None.
+        ``J`` (3, 3 n_v, b): dv/dzeta through the sources (bound rings and the wake's
+        first row on the trailing-edge ring line), ``J[c, :, p]`` the gradient of component c
+        at point p (the points last: the layout of the CPU kernel's output, and of the sparse
+        products that map it); ``G`` (b, 3, 3): dv/dx at the point (``G[p, c]`` the gradient
+        of component c); ``v`` (b, 3) the induced velocity.  Reference circulation, frozen.
+        With ``wake_input`` (3 n_te, p), the map from p reduced inputs to the trailing-edge
+        ring-line displacements (surface, j, xyz), ``Jw`` (b, 3, L + 1, p) is dv/d(wake vertex
+        row r) times that map, rows r >= 1 (row 0 is in ``J``); otherwise None.
+
+        On a CPU the lane kernel (:func:`aerowarp._linear_kernels.lane_velocity_jacobian`,
+        LANES points a thread); on a GPU a thread a point and a spanwise column.
         """
         lat, dev = self.lattice, self.device
         core2 = wp.float64(lat.core_radius ** 2)
@@ -326,65 +425,38 @@ class LinearUVLM:
         ring_map3_t = self._ring_map3.T.tocsr()
         te_off = np.cumsum([0] + [n + 1 for _, n in lat.shapes])
         # the wake's first row is the trailing-edge ring line (self._te_map)
-        te_maps = [self._te_map3[3 * te_off[k]:3 * te_off[k + 1]] for k in range(n_bound)]
+        te_maps = [self._te_map3[3 * te_off[k]:3 * te_off[k + 1]].T.tocsr() for k in range(n_bound)]
         on_gpu = _column_threads(dev)
-        row_eye = [_device.scalars(np.eye(3 * (n + 1)), dev) for _, n in lat.shapes]
-        te_inputs = None
-        if wake_input is not None and on_gpu:
-            te_inputs = [_device.scalars(wake_input[3 * te_off[k]:3 * te_off[k + 1]], dev)
-                         for k in range(n_bound)]
-        kernel = _linear_kernels.velocity_jacobian_kernel(on_gpu)
         batch = _POINT_BATCH * (4 if on_gpu else 1)     # threads are (point, column) on a GPU
         if wake_input is not None and not on_gpu:
-            batch = _POINT_BATCH // 4                   # (batch, 3, 3 n_wake_vertices) on the host
-
-        def launch(rings, seg_gamma, vertex0, pts, b, d_src, d_target, velocity):
-            cols = 1 if on_gpu else rings.shape[1]
-            _device.launch_split(kernel, (b, (rings.shape[1] + cols - 1) // cols),
-                                 [pts, rings, seg_gamma, int(lat.symmetry), core2, vertex0, cols],
-                                 [d_src, d_target, velocity], {0, 7, 8, 9}, dev)
-
+            batch = _POINT_BATCH // 4                   # (3, 3 n_wake_vertices, batch) on the host
+        inputs = [None if wake_input is None else wake_input[3 * te_off[k]:3 * te_off[k + 1]]
+                  for k in range(n_bound)]
+        if on_gpu:
+            row_eye = [_device.scalars(np.eye(3 * (n + 1)), dev) for _, n in lat.shapes]
+            on_device = [None if w is None else _device.scalars(w, dev) for w in inputs]
         for lo in range(0, points.shape[0], batch):
             hi = min(lo + batch, points.shape[0])
-            b = hi - lo
-            pts = _device.vec3(points[lo:hi], dev)
-            d_target = wp.zeros((b, 3, 3), dtype=wp.float64, device=dev)
-            velocity = wp.zeros((b, 3), dtype=wp.float64, device=dev)
-            d_bound = wp.zeros((b, 3, 3 * start), dtype=wp.float64, device=dev)
+            group = (_ColumnBatch(points[lo:hi], dev, row_eye, on_device) if on_gpu
+                     else _LaneBatch(points[lo:hi], dev, inputs))
+            d_bound = group.zeros(3 * start)
             for rings, seg_gamma, v_start in sources:
-                launch(rings, seg_gamma, v_start, pts, b, d_bound, d_target, velocity)
-            jac = (ring_map3_t @ d_bound.numpy().reshape(3 * b, -1).T).T.reshape(b, 3, -1)
+                group.launch(rings, seg_gamma, v_start, int(lat.symmetry), core2, d_bound)
+            # dv/d(ring vertices) -> dv/d(lattice vertices), per component, the points last
+            jac = np.stack([ring_map3_t @ d for d in group.host(d_bound)])
             jac_w = None
             if wake_input is not None:
-                jac_w = np.zeros((b, 3, self.wake_rows + 1, wake_input.shape[1]))
+                jac_w = np.zeros((hi - lo, 3, self.wake_rows + 1, wake_input.shape[1]))
             for k, ((rings, seg_gamma), (_, n)) in enumerate(zip(wake_sources, lat.shapes)):
                 n_rows = rings.shape[0]
-                d_wake = wp.zeros((b, 3, 3 * n_rows * (n + 1)), dtype=wp.float64, device=dev)
-                launch(rings, seg_gamma, 0, pts, b, d_wake, d_target, velocity)
-                if not on_gpu:          # the host holds it anyway: BLAS contractions
-                    host = d_wake.numpy().reshape(b, 3, n_rows, 3 * (n + 1))
-                    jac += (te_maps[k].T @ host[:, :, 0].reshape(3 * b, -1).T).T.reshape(
-                        b, 3, -1)
-                    if jac_w is not None:
-                        jac_w[:, :, 1:] += host[:, :, 1:] @ wake_input[3 * te_off[k]:
-                                                                       3 * te_off[k + 1]]
-                    continue
-                # on a GPU only the contracted rows travel to the host
-                first = wp.zeros((b, 3, 1, 3 * (n + 1)), dtype=wp.float64, device=dev)
-                wp.launch(_linear_kernels.contract_rows, dim=(b, 3, 1),
-                          inputs=[d_wake, 0, 3 * (n + 1), row_eye[k]], outputs=[first],
-                          device=dev)
-                jac += (te_maps[k].T @ first.numpy().reshape(3 * b, -1).T).T.reshape(b, 3, -1)
+                d_wake = group.zeros(3 * n_rows * (n + 1))
+                group.launch(rings, seg_gamma, 0, int(lat.symmetry), core2, d_wake)
+                first, rest = group.wake_rows(d_wake, n_rows, n, k)
+                jac += np.stack([te_maps[k] @ d for d in first])
                 if jac_w is not None:
-                    rows = wp.zeros((b, 3, n_rows - 1, wake_input.shape[1]), dtype=wp.float64,
-                                    device=dev)
-                    wp.launch(_linear_kernels.contract_rows, dim=(b, 3, n_rows - 1),
-                              inputs=[d_wake, 1, 3 * (n + 1), te_inputs[k]], outputs=[rows],
-                              device=dev)
-                    jac_w[:, :, 1:] += rows.numpy()
-            grad = d_target.numpy()
-            vel = velocity.numpy()
-            yield slice(lo, hi), jac, grad, vel, jac_w
+                    jac_w[:, :, 1:] += rest
+            grad, vel = group.target()
+            yield slice(lo, hi), jac[:, :, :hi - lo], grad, vel, jac_w
 
     def _normalwash_jacobian(self) -> np.ndarray:
         """d[n . (V_inf + v)] / d zeta at the collocation points, frozen circulation."""
@@ -394,7 +466,7 @@ class LinearUVLM:
         vel = np.zeros((self.n_panels, 3))
         d_target = np.zeros((self.n_panels, 3))
         for rows, jac, grad, v, _ in self._velocity_jacobians(lat.collocation):
-            out[rows] = np.einsum("pc,pcv->pv", nrm[rows], jac, optimize=True)
+            out[rows] = (jac[0] * nrm[rows, 0] + jac[1] * nrm[rows, 1] + jac[2] * nrm[rows, 2]).T
             d_target[rows] = np.einsum("pc,pcx->px", nrm[rows], grad)
             vel[rows] = v
         vel += self.free_stream
@@ -479,7 +551,8 @@ class LinearUVLM:
             te_input = _dense(self._te_map3 @ maps[0])
             c_delay = np.zeros((q, self.wake_rows + 1, te_input.shape[1]))
         for rows, jac, grad, _, jac_w in self._velocity_jacobians(self._mid, te_input):
-            d_zeta += t[:, rows].reshape(q, -1) @ jac.reshape(-1, n3)
+            for c in range(3):
+                d_zeta += t[:, rows, c] @ jac[c].T
             t_target[:, rows] = np.einsum("qsx,sxy->qsy", t[:, rows], grad)
             if jac_w is not None:
                 c_delay += (t[:, rows].reshape(q, -1)

@@ -500,6 +500,41 @@ def test_velocity_jacobian_kernel_variants_agree(device):
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * np.abs(b).max())
 
 
+def test_lane_velocity_jacobian_matches_the_point_kernel(monkeypatch):
+    """The CPU's lane kernel (LANES points a thread, the launch split over two threads, the
+    last group padded) equals the point kernel, 1e-13, at points on the grid's segments, on
+    their lines' extensions (the first-order term there) and off them."""
+    import warp as wp
+    from aerowarp import _linear_kernels
+    from aerowarp.linear import _LaneBatch
+    from aerowarp.normalwash import _closed_ring_segments
+    monkeypatch.setenv("AEROWARP_CPU_THREADS", "2")
+    lat = _pazy_like(3, 4)
+    rng = np.random.default_rng(5)
+    grid = np.asarray(lat.rings[0])
+    # the midpoints of the chordwise and spanwise segments (each on its own segment and on the
+    # extension of its neighbours' lines), points beyond the grid on those lines, random points
+    on_lines = np.vstack([0.5 * (grid[1:] + grid[:-1]).reshape(-1, 3),
+                          0.5 * (grid[:, 1:] + grid[:, :-1]).reshape(-1, 3),
+                          (2.0 * grid[-1] - grid[-2]).reshape(-1, 3)])
+    points = np.vstack([on_lines, rng.standard_normal((150 - on_lines.shape[0], 3)) * 0.1 + [0.05, 0.3, 0.0]])
+    rings, seg_gamma = _closed_ring_segments(lat.rings[0], rng.standard_normal((3, 4)), "cpu")
+    core2 = wp.float64(1e-18)
+    want = [wp.zeros((150, 3, 3 * 20), dtype=wp.float64), wp.zeros((150, 3, 3), dtype=wp.float64),
+            wp.zeros((150, 3), dtype=wp.float64)]
+    wp.launch(_linear_kernels.velocity_jacobian_kernel(False), dim=(150, 1),
+              inputs=[_device.vec3(points, "cpu"), rings, seg_gamma, 1, core2, 0, 5], outputs=want)
+    batch = _LaneBatch(points, "cpu", [None])
+    assert batch.groups == 19 and batch.padded == 152
+    d_src = batch.zeros(3 * 20)
+    batch.launch(rings, seg_gamma, 0, 1, core2, d_src)
+    grad, vel = batch.target()
+    got = [batch.host(d_src)[:, :, :150].transpose(2, 0, 1), grad, vel]
+    for a, b in zip(got, (w.numpy() for w in want)):
+        assert np.all(np.isfinite(a))
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * np.abs(b).max())
+
+
 @pytest.mark.parametrize("device", DEVICES)
 def test_contract_rows_kernel(device):
     """The row contraction used on GPUs against numpy, 1e-13."""
