@@ -102,7 +102,8 @@ def main() -> None:
         timing, model = runs[n]
         error = model.error
         share = timing["error_estimate"] / timing["total"]
-        print(f"  {n}: {model.rom.n_states} aero states; vs SHARPy's {SHARPY_SECONDS:g} s: "
+        print(f"  {n}: {model.rom.n_states} aero states; vs SHARPy's {SHARPY_SECONDS:g} s (timed on "
+              f"dev-2core: on another machine scale by the two machines' ratio, BENCHMARKS.md): "
               f"{SHARPY_SECONDS / timing['total']:.0f}x"
               + ("" if error is None else f"; estimate {error.max_damping_error:.1e} after "
                  f"{error.enrichments} rounds, {100 * share:.0f} % of the speed"))
