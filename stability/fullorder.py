@@ -197,12 +197,16 @@ def estimate_rom_error(full, structure, system, tol: float | None = None, enrich
     n, na, dt = structure.n_modes, system.n_aero, system.dt
     z_all, w_all, v_all = system.eigen_left()
     lam_all = system.eigenvalues
-    # the lightly damped modes (those that can flutter); a heavily damped one decays within a
-    # few steps, where the wake's resolvent (powers of 1/z) is ill-conditioned
+    # the structural modes, then those of them the estimate can judge: the lightly damped ones
+    # (those that can flutter); a heavily damped one decays within a few steps, where the
+    # wake's resolvent (powers of 1/z) is ill-conditioned. Choosing the n modes among the
+    # judgeable eigenvalues instead let a spurious aerodynamic pole of little structural share
+    # stand in for a mode damped beyond the limit (the Pazy's first bending mode at 68 m/s,
+    # 0.25 deg, damping ratio 0.55: a pole of share 0.02 took its place, and the error control
+    # spent its eight rounds on it)
     damping = -lam_all.real / np.maximum(np.abs(lam_all), 1e-300)
-    candidates = np.flatnonzero((damping < MAX_ESTIMATED_DAMPING) & _resolvable(z_all, full))
-    idx = candidates[select_structural_modes(lam_all[candidates], v_all[:, candidates],
-                                             slice(na, na + 2 * n), n, w_all[:, candidates])]
+    structural = select_structural_modes(lam_all, v_all, slice(na, na + 2 * n), n, w_all)
+    idx = structural[(damping[structural] < MAX_ESTIMATED_DAMPING) & _resolvable(z_all[structural], full)]
     E, F, G, S = _structural_pieces(structure, system.aero_D, dt)
     Ca, Ds = system.aero_C[:n], system.aero_D[:n, :2 * n]
     z, v, w = z_all[idx], v_all[:, idx], w_all[:, idx]

@@ -187,6 +187,28 @@ def test_settings_of_the_error_control_are_validated():
     assert LinearSettings(speed_range=(20, 40)).speed_range == (20.0, 40.0)
 
 
+def test_a_mode_damped_beyond_the_estimate_is_left_out_not_replaced():
+    """The Pazy (skin on, 8 x 15 panels) at 68 m/s and 0.25 deg: the first bending mode is
+    damped beyond what the estimate judges (damping ratio 0.58 against MAX_ESTIMATED_DAMPING
+    0.5). The estimate holds the other fifteen structural modes, each of large structural
+    share; it used to fill the sixteenth place with an aerodynamic pole of structural share
+    0.04, whose error (1.4e-2) the error control then chased."""
+    from stability.fullorder import MAX_ESTIMATED_DAMPING
+    wing = stability.cases.pazy(skin=True, n_chord=8, n_span=15)
+    model = linear_model(wing, 68.0, alpha_deg=0.25, n_modes=16, balance_tol=None, gust_tol=None)
+    system, error = model.system, model.error
+    z, left, right = system.eigen_left()
+    lam, na = system.eigenvalues, system.n_aero
+    structural = select_structural_modes(lam, right, slice(na, na + 32), 16, left)
+    damping = -lam[structural].real / np.abs(lam[structural])
+    assert damping[0] > MAX_ESTIMATED_DAMPING          # measured: 0.576
+    np.testing.assert_array_equal(error.indices, structural[damping < MAX_ESTIMATED_DAMPING])
+    weight = np.abs(np.conj(left) * right)
+    share = weight[na:na + 32].sum(axis=0) / weight.sum(axis=0)
+    assert share[error.indices].min() > 0.5            # measured: 0.916
+    assert error.converged and error.max_damping_error < 1e-3     # measured: 2.5e-4 after 2 rounds
+
+
 def test_every_linear_model_carries_its_error_estimate():
     wing = _tiny_wing()
     lin = linear_model(wing, 150.0, 1.02, alpha_deg=2.0, n_modes=4)
