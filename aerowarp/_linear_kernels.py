@@ -172,10 +172,12 @@ def contract_rows(d_src: wp.array3d(dtype=wp.float64), row0: int, row_size: int,
 
 
 @wp.func
-def _lane_jacobian_terms(x: lanes, y: lanes, z: lanes, a: wp.vec3d, b: wp.vec3d, core2: wp.float64):
-    """:func:`_jacobian_terms` for the LANES points of a group (coordinates by component):
-    ``(f, cx, cy, cz, h1x, h1y, h1z, h2x, h2y, h2z)`` per lane, the three cases (regular, on the
-    line's extension, inside a core) a select, so that the lanes stay in vector registers."""
+def _lane_jacobian_terms(r1x: lanes, r1y: lanes, r1z: lanes, r2x: lanes, r2y: lanes, r2z: lanes,
+                         a: wp.vec3d, b: wp.vec3d, core2: wp.float64):
+    """:func:`_jacobian_terms` for the LANES points of a group (``r1 = p - a``, ``r2 = p - b``
+    by component): ``(f, cx, cy, cz, h1x, h1y, h1z, h2x, h2y, h2z)`` per lane, the three cases
+    (regular, on the line's extension, inside a core) a select, so that the lanes stay in
+    vector registers."""
     r0 = b - a                      # r1 - r2
     r00 = wp.dot(r0, r0)
     cut = core2 * r00
@@ -191,12 +193,12 @@ def _lane_jacobian_terms(x: lanes, y: lanes, z: lanes, a: wp.vec3d, b: wp.vec3d,
     h2y = lanes()
     h2z = lanes()
     for l in range(LANES):
-        ax = x[l] - a[0]
-        ay = y[l] - a[1]
-        az = z[l] - a[2]
-        bx = x[l] - b[0]
-        by = y[l] - b[1]
-        bz = z[l] - b[2]
+        ax = r1x[l]
+        ay = r1y[l]
+        az = r1z[l]
+        bx = r2x[l]
+        by = r2y[l]
+        bz = r2z[l]
         c0 = ay * bz - az * by
         c1 = az * bx - ax * bz
         c2_ = ax * by - ay * bx
@@ -258,13 +260,14 @@ def _lane_segment_jacobian(x: lanes, y: lanes, z: lanes, a: wp.vec3d, b: wp.vec3
     """One segment's terms for a group of lanes, as ``add_segment`` of
     :func:`velocity_jacobian_kernel` for one point; returns ``g v`` by component (mirrored back
     for an image)."""
-    f, cx, cy, cz, h1x, h1y, h1z, h2x, h2y, h2z = _lane_jacobian_terms(x, y, z, a, b, core2)
     r1x = x - lanes(a[0])
     r1y = y - lanes(a[1])
     r1z = z - lanes(a[2])
     r2x = x - lanes(b[0])
     r2y = y - lanes(b[1])
     r2z = z - lanes(b[2])
+    f, cx, cy, cz, h1x, h1y, h1z, h2x, h2y, h2z = _lane_jacobian_terms(r1x, r1y, r1z, r2x, r2y, r2z,
+                                                                       a, b, core2)
     fr1x = wp.cw_mul(f, r1x)
     fr1y = wp.cw_mul(f, r1y)
     fr1z = wp.cw_mul(f, r1z)

@@ -204,9 +204,10 @@ def estimate_rom_error(full, structure, system, tol: float | None = None, enrich
     # stand in for a mode damped beyond the limit (the Pazy's first bending mode at 68 m/s,
     # 0.25 deg, damping ratio 0.55: a pole of share 0.02 took its place, and the error control
     # spent its eight rounds on it)
-    damping = -lam_all.real / np.maximum(np.abs(lam_all), 1e-300)
     structural = select_structural_modes(lam_all, v_all, slice(na, na + 2 * n), n, w_all)
-    idx = structural[(damping[structural] < MAX_ESTIMATED_DAMPING) & _resolvable(z_all[structural], full)]
+    lam = lam_all[structural]
+    damping = -lam.real / np.maximum(np.abs(lam), 1e-300)
+    idx = structural[(damping < MAX_ESTIMATED_DAMPING) & _resolvable(z_all[structural], full)]
     E, F, G, S = _structural_pieces(structure, system.aero_D, dt)
     Ca, Ds = system.aero_C[:n], system.aero_D[:n, :2 * n]
     z, v, w = z_all[idx], v_all[:, idx], w_all[:, idx]
