@@ -18,6 +18,10 @@ flutter sweep over 40-56 m/s in 4 m/s steps, refined to 0.05 m/s. Timed:
    range where that is more than 20): 20 tasks on 16 workers leave four workers a second
    round, which caps the speed-up at 10 (0.63 N) however well the workers scale.
 
+1, 2 and the one-worker map of 3 run in turn, ``--repeats`` rounds (default 3), and the
+overhead is the median of the rounds' ratios: a machine whose speed drifts by 10-40 % between
+runs minutes apart cannot resolve a few per cent from single runs.
+
 Run: ``python benchmarks/maps.py`` (add ``--main-job`` to time ``aerowarp pazy`` as well).
 """
 
@@ -75,6 +79,8 @@ def main(argv=None) -> None:
     parser.add_argument("--main-job", action="store_true", help="time `aerowarp pazy` too (minutes)")
     parser.add_argument("--workers", type=int, nargs="+", default=None,
                         help="local workers to time (default 1, 2, 4, ... up to the cores)")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="rounds of the overhead's three runs, alternated (default 3)")
     args = parser.parse_args(argv)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     print(f"machine: {platform.node()} ({platform.processor() or platform.machine()}), {cores} cores, "
@@ -82,29 +88,44 @@ def main(argv=None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         _warm_up()
-        plain = _plain_loop()
-        print(f"  plain loop: {plain:.2f} s", flush=True)        # each time as it comes (a cut run keeps them)
-        serial = _map(folder, "serial")
-        print(f"  map in one process: {serial:.2f} s", flush=True)
         counts = sorted(set([1, *(args.workers or {2 ** k for k in range(int(np.log2(cores)) + 1)} | {cores})]))
         # the speed-up's map: at least three tasks a worker, so that the last round is short
         scaling = ANGLES if 3 * counts[-1] <= ANGLES.size else np.round(np.linspace(0.25, 5.0, 3 * counts[-1]), 4)
-        times, overhead = {}, None
+        # the overhead: the plain loop, the map in one process and on one worker, in turn, so
+        # that each round's three share the machine's state of the moment (a few per cent is
+        # below a busy machine's drift between runs minutes apart); each round's ratios, then
+        # their medians
+        rounds = []
+        with local_client(1) as client:
+            client.run(_warm_up)        # the worker's Warp modules and CasADi functions loaded
+            for r in range(args.repeats):
+                plain = _plain_loop()
+                serial = _map(folder, "serial")
+                one = _map(folder, client)
+                rounds.append((plain, serial, one))
+                # each time as it comes (a cut run keeps them)
+                print(f"  round {r + 1}: plain loop {plain:.2f} s, map in one process {serial:.2f} s "
+                      f"({100 * (serial / plain - 1):+.1f} %), 1 worker {one:.2f} s "
+                      f"({100 * (one / plain - 1):+.1f} %)", flush=True)
+        plain, serial, overhead = (float(np.median(c)) for c in zip(*rounds))
+        to_serial = float(np.median([s_ / p for p, s_, _ in rounds]))
+        to_one = float(np.median([o / p for p, _, o in rounds]))
+        times = {}
         for n in counts:
+            if n == 1 and scaling is ANGLES:
+                times[n] = overhead
+                continue
             with local_client(n) as client:
-                client.run(_warm_up)        # each worker's Warp modules and CasADi functions loaded
-                if n == 1:
-                    overhead = _map(folder, client)
-                    print(f"  1 worker, {ANGLES.size} tasks: {overhead:.2f} s", flush=True)
-                times[n] = overhead if n == 1 and scaling is ANGLES else _map(folder, client, scaling)
-                print(f"  {n} worker(s), {scaling.size} tasks: {times[n]:.2f} s", flush=True)
-    print(f"\n| 20-task flutter map ({ANGLES.size} angles, {SPEEDS.size} coarse speeds each) | seconds | "
-          f"against the plain loop |")
+                client.run(_warm_up)
+                times[n] = _map(folder, client, scaling)
+            print(f"  {n} worker(s), {scaling.size} tasks: {times[n]:.2f} s", flush=True)
+    print(f"\n| {ANGLES.size}-task flutter map ({SPEEDS.size} coarse speeds each), median of {len(rounds)} "
+          f"round(s) | seconds | against the plain loop (median of the rounds' ratios) |")
     print("|---|---|---|")
     print(f"| plain loop (compute) | {plain:.2f} | 1.000 |")
-    print(f"| map, one process (store) | {serial:.2f} | {serial / plain:.3f} |")
-    print(f"| map, LocalCluster of 1 worker | {overhead:.2f} | {overhead / plain:.3f} |")
-    print(f"| overhead of store and Dask, 1 worker (target at most 5 %) | | {100 * (overhead / plain - 1):+.1f} % |")
+    print(f"| map, one process (store) | {serial:.2f} | {to_serial:.3f} |")
+    print(f"| map, LocalCluster of 1 worker | {overhead:.2f} | {to_one:.3f} |")
+    print(f"| overhead of store and Dask, 1 worker (target at most 5 %) | | {100 * (to_one - 1):+.1f} % |")
     print(f"\n| workers ({scaling.size}-task map) | seconds | speed-up over 1 worker | per worker "
           f"(target 0.7 on 16 cores) |")
     print("|---|---|---|---|")
