@@ -73,6 +73,10 @@ class StateOperator:
         # wake column c of surface k, row r -> flat index wake_offset[k] + r N_k + c
         self._wake_offsets = np.cumsum([0] + [l * n for l, n in self.wake_shapes])
         self._te_offsets = np.cumsum([0] + [n for _, n in self.wake_shapes])
+        # the first wake row's entries (the circulation just shed), trailing-edge order
+        self._first_row = np.concatenate([self._wake_offsets[k] + np.arange(n)
+                                          for k, (_, n) in enumerate(self.wake_shapes)]).astype(np.int64)
+        self._p_first = None
 
     # ------------------------------------------------------------------ pieces
     def _split(self, x):
@@ -222,6 +226,20 @@ class StateOperator:
                     self._cache[key] = found[key]
         return [found[k] for k in keys]
 
+    def _first_row_term(self, z, v0, factors):
+        """``P (z R E - E) v0``: the propagator's term of a right-hand side whose wake part is
+        ``E v0``, its first rows only (``v0`` (n_te, m), as the inputs' ``B = A Bn`` has it).
+        ``P R E`` is the Woodbury piece of each shift (cached, needed by the solve anyway), so
+        this costs two (K, n_te) products a column instead of a pass over P. ``factors``: the
+        Woodbury pieces of the one shift ``z``, or of each column's."""
+        if self._p_first is None:
+            self._p_first = np.ascontiguousarray(self.propagator[:, self._first_row])
+        if len(factors) == 1 and np.ndim(z) == 0:
+            zu = z * (factors[0][0] @ v0)
+        else:
+            zu = np.stack([zi * (u @ v0[:, i]) for i, (zi, (u, _)) in enumerate(zip(z, factors))], axis=1)
+        return self._bound_solve(zu - self._p_first @ v0)
+
     def _factor(self, z):
         """Woodbury pieces for (I - P (zI - S)^{-1} E)^{-1}, cached per z."""
         return self._factors([z])[0]
@@ -263,8 +281,11 @@ class StateOperator:
         r_g, r_w = parts[0], parts[1]
         # (z I - S) w = r_w + E g;  z g - P (z w - r_w) = r_g
         #  =>  z (I - P R E) g = r_g - P r_w + z P R r_w,   R = (z I - S)^{-1}
-        rw_res = self._resolvent_wake(z, r_w)
-        rhs_g = r_g + self._apply_propagator(z * rw_res - r_w)      # one pass over P
+        factors = self._factors(z) if many else [self._factor(z)]
+        if any(np.any(rows[1:]) for rows in self._wake_rows(r_w)):
+            rhs_g = r_g + self._apply_propagator(z * self._resolvent_wake(z, r_w) - r_w)   # one pass over P
+        else:
+            rhs_g = r_g + self._first_row_term(z, r_w[self._first_row], factors)
         eta = None
         if self.n_delay:
             # (z I - S_eta) eta = r_eta, a delay line; S_eta eta = z eta - r_eta
@@ -281,11 +302,11 @@ class StateOperator:
         # (I - U T)^{-1} = I + U (I - T U)^{-1} T, T picks the trailing-edge rows
         if many:
             corr = np.empty_like(rhs_g, dtype=np.result_type(rhs_g, z))
-            for i, (u, lu) in enumerate(self._factors(z)):
+            for i, (u, lu) in enumerate(factors):
                 corr[:, i] = u @ scipy.linalg.lu_solve(lu, rhs_g[te, i])
             g = (rhs_g + self._bound_solve(corr)) / z
         else:
-            u, lu = self._factor(z)
+            u, lu = factors[0]
             g = (rhs_g + self._bound_solve(u @ scipy.linalg.lu_solve(lu, rhs_g[te]))) / z
         e_g = np.zeros_like(r_w, dtype=np.result_type(r_w, g))
         for k, rows in enumerate(self._wake_rows(e_g)):

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 import aerowarp
 from _aero_helpers import DEVICES
@@ -87,6 +88,7 @@ def test_wake_vertex_jacobian_matches_central_differences():
 
 from aerowarp import _device, _forces
 from aerowarp.influence import segment_sets
+from aerowarp._linear_system import StateOperator
 from aerowarp.linear import LinearUVLM
 from aerowarp.normalwash import _target_terms
 from aerowarp.steady import solve_with_wake
@@ -568,3 +570,30 @@ def test_gpu_code_path_on_the_cpu(monkeypatch):
                                    atol=1e-12 * np.abs(want).max())
     np.testing.assert_allclose(systems[1].A.delay, systems[0].A.delay, rtol=0,
                                atol=1e-12 * np.abs(systems[0].A.delay).max())
+
+
+@pytest.mark.parametrize("bound_lu", [False, True])
+def test_a_right_hand_side_shed_into_the_first_wake_row_against_a_dense_build(bound_lu):
+    """A right-hand side whose wake part is the first row only (the inputs' B = A Bn) skips the
+    pass over the propagator: one shift and a shift per column, real and complex, at 1e-12."""
+    lat = _pazy_like(2, 3)
+    lin = LinearUVLM(lat, np.array([10.0, 0.0, 0.5]), RHO, 4)
+    sys = lin.project()
+    a = _dense_state_matrix(lin, 4)
+    op = sys.A
+    if not bound_lu:
+        op = StateOperator(-scipy.linalg.lu_solve(op.bound_lu, op.propagator) if op.bound_lu is not None
+                           else op.propagator, op.wake_shapes, op.trailing_edge, op.order)
+    kb, kw = op.n_bound, op.n_wake
+    rng = np.random.default_rng(7)
+    rhs = rng.standard_normal((lin.n_states, 3))
+    first = np.zeros(kw, dtype=bool)
+    first[op._first_row] = True
+    rhs[kb:kb + kw][~first] = 0.0
+    assert np.any(rhs[kb:kb + kw][first])
+    shifts = np.array([1.0, np.exp(0.3j), 0.9 * np.exp(2.0j)])
+    for z in (*shifts, -1.3):
+        want = np.linalg.solve(z * np.eye(lin.n_states) - a, rhs)
+        np.testing.assert_allclose(op.solve_shifted(z, rhs), want, rtol=0, atol=1e-12 * np.abs(want).max())
+    want = np.stack([np.linalg.solve(z * np.eye(lin.n_states) - a, rhs[:, i]) for i, z in enumerate(shifts)], axis=1)
+    np.testing.assert_allclose(op.solve_shifted(shifts, rhs), want, rtol=0, atol=1e-12 * np.abs(want).max())
