@@ -142,6 +142,7 @@ class KrylovBasis:
         n_c = self.iso.compress(self.B[:, :1]).shape[0]
         self._V = np.empty((n_c, 0), order="F")
         self._AV = np.empty((self.B.shape[0], 0))
+        self._VX = np.empty((self.B.shape[0], 0))       # those columns expanded (full coordinates)
         self._done = 0          # columns of V whose products with A are in _AV
         self.r = 0
         self.points: list = []
@@ -154,11 +155,16 @@ class KrylovBasis:
     def _compressed(self, x):
         y = self.iso.compress(x)
         if self.compression is not None:
-            lost = np.linalg.norm(x - self.iso.expand(y), axis=0).max()
-            scale = max(np.linalg.norm(x, axis=0).max(), 1e-300)
+            # checked on one combination of the block's columns, with fixed random weights: a
+            # column off the compression's range shows in it (but for a set of weights of measure
+            # zero), for the expansion of one vector instead of the block's
+            w = np.random.default_rng(0).standard_normal(x.shape[1])
+            xw = x @ w
+            lost = np.linalg.norm(xw - self.iso.expand((y @ w)[:, None])[:, 0])
+            scale = max(np.linalg.norm(xw), 1e-300)
             if lost > 1e-10 * scale:
                 raise ValueError(f"compression: a Krylov block leaves its subspace (residual "
-                                 f"{lost / scale:.1e} of its largest column)")
+                                 f"{lost / scale:.1e} of a combination of its columns)")
         return y
 
     def add(self, block: np.ndarray) -> np.ndarray:
@@ -176,19 +182,23 @@ class KrylovBasis:
         self.r += k
         return new
 
-    def _products(self) -> np.ndarray:
-        """``A V`` (n, r): the columns added since the last call multiplied together (one pass
-        of the operator for all of them)."""
+    def _products(self) -> tuple:
+        """``A V`` and ``V`` in full coordinates (n, r): the columns added since the last call
+        expanded and multiplied together (one pass of the operator for all of them). A grown
+        compression re-embeds ``V``'s coordinates, not its vectors: the kept columns hold."""
         done = min(self._done, self.r)
         if done < self.r:
             if self.r > self._AV.shape[1]:
-                grown = np.empty((self._AV.shape[0], self._V.shape[1]))
-                grown[:, :done] = self._AV[:, :done]
-                self._AV = grown
+                for name in ("_AV", "_VX"):
+                    old = getattr(self, name)
+                    grown = np.empty((old.shape[0], self._V.shape[1]))
+                    grown[:, :done] = old[:, :done]
+                    setattr(self, name, grown)
             expanded = np.ascontiguousarray(self.iso.expand(self._V[:, done:self.r]))
+            self._VX[:, done:self.r] = expanded
             self._AV[:, done:self.r] = np.asarray(self.system.A @ expanded)
             self._done = self.r
-        return self._AV[:, :self.r]
+        return self._AV[:, :self.r], self._VX[:, :self.r]
 
     def _extend_compression(self, points, order: int) -> None:
         """Grow a compression that can (:meth:`WakeProfiles.extend`) to hold the Krylov vectors of
@@ -263,9 +273,9 @@ class KrylovBasis:
         """The Galerkin projection ``A_r = V^T A V``, ``B_r = V^T B``, ``C_r = C V`` (the
         eigenvalues outside the unit circle dropped with ``stabilise``)."""
         system, iso, V_c = self.system, self.iso, np.asfortranarray(self.V)
-        V = np.ascontiguousarray(iso.expand(V_c))
+        AV, V = self._products()
         # V^T X = V_c^T compress(X) for any X: compress is the adjoint of expand
-        A_r = V_c.T @ iso.compress(self._products())
+        A_r = V_c.T @ iso.compress(AV)
         B_r = V_c.T @ iso.compress(self.B)
         C_r = np.asarray(system.C) @ V
         D_r = np.asarray(system.D, dtype=float)

@@ -165,3 +165,25 @@ def test_wake_profile_compression_gives_the_same_rom():
     y = rng.normal(size=(profiles.n_compressed, 3))
     np.testing.assert_allclose(profiles.compress(profiles.expand(y)), y, rtol=0, atol=1e-14)
 
+
+
+def test_a_block_off_the_wake_profiles_is_refused():
+    """KrylovBasis with a WakeProfiles compression refuses a block one of whose columns has wake
+    rows outside the profiles' span (the other columns in it), naming the compression."""
+    import aerowarp
+    from aerowarp.linear import LinearUVLM
+    from stability.reduction import KrylovBasis, WakeProfiles
+
+    lat = aerowarp.Lattice.rectangular(semi_span=0.5, chord=0.2, n_chord=4, n_span=3, symmetry=True)
+    lin = LinearUVLM(lat, np.array([10.0, 0.0, 0.0]), 1.225, 12)
+    rng = np.random.default_rng(4)
+    n3 = 3 * lin.n_vertices
+    system = lin.project((rng.normal(size=(n3, 2)), None, None), rng.normal(size=(3, n3)))
+    profiles = WakeProfiles(system.A, (1.0,), 2, system.A.n_states)
+    basis = KrylovBasis(system, profiles)
+    inside = profiles.expand(rng.normal(size=(profiles.n_compressed, 4)))
+    assert basis.add(inside).shape[1] == 4          # in the span: accepted
+    block = profiles.expand(rng.normal(size=(profiles.n_compressed, 3)))
+    block[lin.n_panels + 5, 1] += 1e-6 * np.abs(block).max()      # one wake entry of one column off
+    with pytest.raises(ValueError, match="compression: a Krylov block leaves its subspace"):
+        basis.add(block)
