@@ -142,7 +142,7 @@ class KrylovBasis:
         n_c = self.iso.compress(self.B[:, :1]).shape[0]
         self._V = np.empty((n_c, 0), order="F")
         self._AV = np.empty((self.B.shape[0], 0))
-        self._VX = np.empty((self.B.shape[0], 0))       # those columns expanded (full coordinates)
+        self._VX = np.empty((self.B.shape[0], 0), order="F")    # those columns in full coordinates
         self._done = 0          # columns of V whose products with A are in _AV
         self.r = 0
         self.points: list = []
@@ -189,14 +189,15 @@ class KrylovBasis:
         done = min(self._done, self.r)
         if done < self.r:
             if self.r > self._AV.shape[1]:
-                for name in ("_AV", "_VX"):
+                # V's columns side by side (column major: a block of them is one piece of memory)
+                for name, order in (("_AV", "C"), ("_VX", "F")):
                     old = getattr(self, name)
-                    grown = np.empty((old.shape[0], self._V.shape[1]))
+                    grown = np.empty((old.shape[0], self._V.shape[1]), order=order)
                     grown[:, :done] = old[:, :done]
                     setattr(self, name, grown)
-            expanded = np.ascontiguousarray(self.iso.expand(self._V[:, done:self.r]))
-            self._VX[:, done:self.r] = expanded
-            self._AV[:, done:self.r] = np.asarray(self.system.A @ expanded)
+            expanded = self._VX[:, done:self.r]
+            expanded[...] = self.iso.expand(self._V[:, done:self.r])
+            self._AV[:, done:self.r] = np.asarray(self.system.A @ np.ascontiguousarray(expanded))
             self._done = self.r
         return self._AV[:, :self.r], self._VX[:, :self.r]
 
