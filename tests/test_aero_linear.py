@@ -595,5 +595,13 @@ def test_a_right_hand_side_shed_into_the_first_wake_row_against_a_dense_build(bo
     for z in (*shifts, -1.3):
         want = np.linalg.solve(z * np.eye(lin.n_states) - a, rhs)
         np.testing.assert_allclose(op.solve_shifted(z, rhs), want, rtol=0, atol=1e-12 * np.abs(want).max())
-    want = np.stack([np.linalg.solve(z * np.eye(lin.n_states) - a, rhs[:, i]) for i, z in enumerate(shifts)], axis=1)
-    np.testing.assert_allclose(op.solve_shifted(shifts, rhs), want, rtol=0, atol=1e-12 * np.abs(want).max())
+    for per_column in (shifts, shifts[[1, 2, 1]]):      # distinct shifts, and one shared by two columns
+        want = np.stack([np.linalg.solve(z * np.eye(lin.n_states) - a, rhs[:, i])
+                         for i, z in enumerate(per_column)], axis=1)
+        np.testing.assert_allclose(op.solve_shifted(per_column, rhs), want, rtol=0,
+                                   atol=1e-12 * np.abs(want).max())
+        full = rng.standard_normal((lin.n_states, 3))      # a wake beyond its first row
+        want = np.stack([np.linalg.solve(z * np.eye(lin.n_states) - a, full[:, i])
+                         for i, z in enumerate(per_column)], axis=1)
+        np.testing.assert_allclose(op.solve_shifted(per_column, full), want, rtol=0,
+                                   atol=1e-12 * np.abs(want).max())
