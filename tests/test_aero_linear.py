@@ -310,6 +310,10 @@ def test_delay_states_against_a_dense_build():
         want = np.linalg.solve(z * np.eye(sys.n_states) - a, rhs)
         np.testing.assert_allclose(sys.solve_shifted(z, rhs), want, rtol=0,
                                    atol=1e-12 * np.abs(want).max())
+        # B: the wake's first row and the delay line (the solve without a pass over P)
+        want = np.linalg.solve(z * np.eye(sys.n_states) - a, sys.B)
+        np.testing.assert_allclose(sys.A.solve_shifted(z, sys.B), want, rtol=0,
+                                   atol=1e-12 * np.abs(want).max())
 
 
 def test_standard_form_reproduces_the_natural_form_history():
