@@ -227,20 +227,17 @@ class StateOperator:
                     self._cache[key] = found[key]
         return [found[k] for k in keys]
 
-    def _first_row_term(self, z, v0, factors):
+    def _first_row_term(self, v0, groups):
         """``P (z R E - E) v0``: the propagator's term of a right-hand side whose wake part is
         ``E v0``, its first rows only (``v0`` (n_te, m), as the inputs' ``B = A Bn`` has it).
         ``P R E`` is the Woodbury piece of each shift (cached, needed by the solve anyway), so
-        this costs two (K, n_te) products a column instead of a pass over P. ``factors``: the
-        Woodbury pieces of the one shift ``z``, or of each column's."""
+        this costs two (K, n_te) products a column instead of a pass over P. ``groups``: the
+        columns of each shift with its pieces (:func:`_by_shift`)."""
         if self._p_first is None:
             self._p_first = np.ascontiguousarray(self.propagator[:, self._first_row])
-        if len(factors) == 1 and np.ndim(z) == 0:
-            zu = z * (factors[0][0] @ v0)
-        else:
-            zu = np.empty((self.n_bound, v0.shape[1]), dtype=np.result_type(v0, z))
-            for cols, (u, _) in _by_shift(z, factors):
-                zu[:, cols] = z[cols[0]] * (u @ v0[:, cols])
+        zu = np.empty((self.n_bound, v0.shape[1]), dtype=np.result_type(v0, np.array([z for _, _, z in groups])))
+        for cols, (u, _), z in groups:
+            zu[:, cols] = z * (u @ v0[:, cols])
         return self._bound_solve(zu - self._p_first @ v0)
 
     def _factor(self, z):
@@ -284,11 +281,12 @@ class StateOperator:
         r_g, r_w = parts[0], parts[1]
         # (z I - S) w = r_w + E g;  z g - P (z w - r_w) = r_g
         #  =>  z (I - P R E) g = r_g - P r_w + z P R r_w,   R = (z I - S)^{-1}
-        factors = self._factors(z) if many else [self._factor(z)]
+        # the columns of each shift together, with its Woodbury pieces
+        groups = _by_shift(z, self._factors(z)) if many else [(slice(None), self._factor(z), z)]
         if any(np.any(rows[1:]) for rows in self._wake_rows(r_w)):
             rhs_g = r_g + self._apply_propagator(z * self._resolvent_wake(z, r_w) - r_w)   # one pass over P
         else:
-            rhs_g = r_g + self._first_row_term(z, r_w[self._first_row], factors)
+            rhs_g = r_g + self._first_row_term(r_w[self._first_row], groups)
         eta = None
         if self.n_delay:
             # (z I - S_eta) eta = r_eta, a delay line; S_eta eta = z eta - r_eta
@@ -303,15 +301,11 @@ class StateOperator:
             rhs_g = rhs_g + self._apply_delay(z * eta - r_eta)
         te = self.trailing_edge
         # (I - U T)^{-1} = I + U (I - T U)^{-1} T, T picks the trailing-edge rows
-        if many:
-            corr = np.empty_like(rhs_g, dtype=np.result_type(rhs_g, z))
-            rhs_te = rhs_g[te]
-            for cols, (u, lu) in _by_shift(z, factors):        # the columns of a shift together
-                corr[:, cols] = u @ scipy.linalg.lu_solve(lu, rhs_te[:, cols], check_finite=False)
-            g = (rhs_g + self._bound_solve(corr)) / z
-        else:
-            u, lu = factors[0]
-            g = (rhs_g + self._bound_solve(u @ scipy.linalg.lu_solve(lu, rhs_g[te], check_finite=False))) / z
+        corr = np.empty_like(rhs_g, dtype=np.result_type(rhs_g, z))
+        rhs_te = rhs_g[te]
+        for cols, (u, lu), _ in groups:
+            corr[:, cols] = u @ scipy.linalg.lu_solve(lu, rhs_te[:, cols], check_finite=False)
+        g = (rhs_g + self._bound_solve(corr)) / z
         e_g = np.zeros_like(r_w, dtype=np.result_type(r_w, g))
         for k, rows in enumerate(self._wake_rows(e_g)):
             rows[0] = g[te[self._te_offsets[k]:self._te_offsets[k + 1]]]
@@ -328,12 +322,12 @@ class StateOperator:
 
 
 def _by_shift(z, factors):
-    """``(columns, factors)`` for each distinct shift of ``z`` (one a column, its Woodbury
-    pieces ``factors`` in the same order), the columns of equal shifts together."""
+    """``(columns, Woodbury pieces, shift)`` for each distinct shift of ``z`` (one a column,
+    ``factors`` the pieces in the same order), the columns of equal shifts together."""
     groups: dict = {}
     for i, zi in enumerate(np.asarray(z).tolist()):
         groups.setdefault(zi, []).append(i)
-    return [(np.array(cols), factors[cols[0]]) for cols in groups.values()]
+    return [(np.array(cols), factors[cols[0]], z[cols[0]]) for cols in groups.values()]
 
 
 class LinearSystem:

@@ -55,21 +55,18 @@ def _dense(matrix) -> np.ndarray:
 
 class _LaneBatch:
     """A batch of points for the CPU's lane kernel of the velocity Jacobian
-    (:func:`aerowarp._linear_kernels.lane_velocity_jacobian`): LANES points a thread, the
-    batch padded with copies of its last point; the outputs on the host are (3, columns,
-    padded points), the points last and contiguous."""
+    (:func:`aerowarp._linear_kernels.lane_velocity_jacobian`): LANES points a thread, packed by
+    :func:`aerowarp._device.pack_lanes` (the last group padded); the outputs on the host are (3,
+    columns, padded points), the points last and contiguous."""
 
     def __init__(self, points: np.ndarray, device: str, wake_inputs: list):
-        lanes = _linear_kernels.LANES
         self.device = device
         self._wake_inputs = wake_inputs
         self.size = points.shape[0]
-        self.groups = -(-self.size // lanes)
-        self.padded = self.groups * lanes
-        take = np.minimum(np.arange(self.padded), self.size - 1)
-        packed = np.asarray(points, dtype=np.float64)[take].reshape(self.groups, lanes, 3)
-        self._coords = [wp.array(np.ascontiguousarray(packed[:, :, d]), dtype=_linear_kernels.lanes,
-                                 device=device) for d in range(3)]
+        (coords,), rows = _device.pack_lanes([points], False)
+        self.groups = rows.shape[0]
+        self.padded = self.groups * _linear_kernels.LANES
+        self._coords = [wp.array(c, dtype=_linear_kernels.lanes, device=device) for c in coords]
         self._ids = wp.array(np.arange(self.groups, dtype=np.int32), dtype=int, device=device)
         self._target = self.zeros(3)
         self._velocity = wp.zeros((3, self.groups), dtype=_linear_kernels.lanes, device=device)
