@@ -77,6 +77,7 @@ class StateOperator:
         self._first_row = np.concatenate([self._wake_offsets[k] + np.arange(n)
                                           for k, (_, n) in enumerate(self.wake_shapes)]).astype(np.int64)
         self._p_first = None
+        self._wake_major = None        # P transposed, for the Woodbury pieces (_factors)
 
     # ------------------------------------------------------------------ pieces
     def _split(self, x):
@@ -133,15 +134,26 @@ class StateOperator:
             self._te_rows = scipy.linalg.lu_solve(self.bound_lu, pick, trans=1).T
         return self._te_rows
 
-    def _apply_propagator(self, w):
+    def _stored_product(self, w):
+        """``propagator @ w`` (before the bound solve), w real or complex."""
         p = self.propagator
         if np.iscomplexobj(w):
             # keep P real (a complex copy would double its memory) and read it once: the real
             # and imaginary parts side by side in one product
             m = w.shape[1]
-            both = self._bound_solve(p @ np.hstack([w.real, w.imag]))
+            both = p @ np.hstack([w.real, w.imag])
             return both[:, :m] + 1j * both[:, m:]
-        return self._bound_solve(p @ w)
+        return p @ w
+
+    def _apply_propagator(self, w):
+        return self._bound_solve(self._stored_product(w))
+
+    def _trailing_edge_solve(self, y):
+        """The trailing-edge rows of :meth:`_bound_solve` of y (K, m), from the kept rows of
+        A0's inverse (no solve)."""
+        if self.bound_lu is None:
+            return y[self.trailing_edge]
+        return -(self._trailing_edge_rows() @ y)
 
     # ------------------------------------------------------------------ products
     def matmat(self, x) -> np.ndarray:
@@ -179,15 +191,22 @@ class StateOperator:
         return self.matmat(np.eye(self.n_states))
 
     # ------------------------------------------------------------------ resolvent
-    def _resolvent_wake(self, z, v):
-        """(z I - S)^{-1} v per wake column: w_0 = v_0 / z, w_r = (v_r + w_{r-1}) / z (z a
-        scalar, or one shift per column of v)."""
-        out = np.empty_like(v, dtype=np.result_type(v, np.asarray(z), np.float64))
-        for src, dst in zip(self._wake_rows(v), self._wake_rows(out)):
-            acc = np.zeros_like(dst[0])
-            for r in range(src.shape[0]):
-                acc = (src[r] + acc) / z
-                dst[r] = acc
+    def _resolvent_wake(self, z, v, first=None, out=None):
+        """(z I - S)^{-1} (v + E first) per wake column: w_0 = (v_0 + first) / z, w_r = (v_r +
+        w_{r-1}) / z (z a scalar, or one shift per column of v; ``first`` (n_te, m), trailing-edge
+        order, optional), written into ``out`` (K_w, m) if given."""
+        if out is None:
+            out = np.empty(v.shape, dtype=np.result_type(v, np.asarray(z), np.float64,
+                                                           v if first is None else first))
+        inv = 1.0 / np.asarray(z)
+        for k, (src, dst) in enumerate(zip(self._wake_rows(v), self._wake_rows(out))):
+            if first is None:
+                np.multiply(src[0], inv, out=dst[0])
+            else:
+                np.multiply(src[0] + first[self._te_offsets[k]:self._te_offsets[k + 1]], inv, out=dst[0])
+            for r in range(1, src.shape[0]):
+                np.add(src[r], dst[r - 1], out=dst[r])
+                dst[r] *= inv
         return out
 
     def _factors(self, shifts):
@@ -204,20 +223,27 @@ class StateOperator:
             zs = np.array(missing)
             # U = P (zI - S)^{-1} E restricted to the trailing-edge columns: a wake column fed
             # with 1 at row 0 holds z^-(r+1) at row r
+            # the real P on the real and imaginary powers together. With many shifts, P's rows
+            # along the wake (K_w, K), copied once and kept, make it one matrix product a
+            # surface (twice as fast as the products per bound panel on a strided view of P,
+            # but the copy, fresh memory, costs as much as 10-20 one-shift passes over P)
+            if self._wake_major is None and zs.size >= _MANY_SHIFTS:
+                self._wake_major = np.ascontiguousarray(self.propagator.T)
             cols = []
             for k, (l, n) in enumerate(self.wake_shapes):
                 powers = zs[None, :] ** -(np.arange(l) + 1.0)[:, None]          # (l, m)
-                block = self.propagator[:, self._wake_offsets[k]:self._wake_offsets[k + 1]].reshape(kb, l, n)
-                # (K, n, l) @ (l, 2m) on the real P, the real and imaginary powers together (one
-                # small product per bound panel on a transposed view: no copy of P; one product
-                # on a copy of P by wake row took 1.8 times as long for one shift)
-                both = np.matmul(block.transpose(0, 2, 1), np.hstack([powers.real, powers.imag]))
-                cols.append(both[:, :, :zs.size] + 1j * both[:, :, zs.size:])   # (K, n, m)
-            u_all = np.concatenate(cols, axis=1)                               # (K, n_te, m)
+                both = np.vstack([powers.real.T, powers.imag.T])                 # (2m, l)
+                if self._wake_major is not None:
+                    rows = self._wake_major[self._wake_offsets[k]:self._wake_offsets[k + 1]].reshape(l, n * kb)
+                    cols.append((both @ rows).reshape(-1, n, kb).transpose(0, 2, 1))   # (2m, K, n)
+                else:
+                    block = self.propagator[:, self._wake_offsets[k]:self._wake_offsets[k + 1]].reshape(kb, l, n)
+                    cols.append(np.matmul(block.transpose(0, 2, 1), both.T).transpose(2, 0, 1))
+            parts = np.concatenate(cols, axis=2)                                # (2m, K, n_te)
             if len(self._cache) + len(missing) > 64:
                 self._cache.clear()
             for i, key in enumerate(missing):
-                u = u_all[:, :, i] if key.imag != 0.0 else np.ascontiguousarray(u_all[:, :, i].real)
+                u = parts[i] + 1j * parts[zs.size + i] if key.imag != 0.0 else np.ascontiguousarray(parts[i])
                 if self.bound_lu is None:
                     small = np.eye(u.shape[1]) - u[self.trailing_edge]
                 else:
@@ -228,7 +254,7 @@ class StateOperator:
         return [found[k] for k in keys]
 
     def _first_row_term(self, v0, groups):
-        """``P (z R E - E) v0``: the propagator's term of a right-hand side whose wake part is
+        """``P (z R E - E) v0`` before the bound solve: the propagator's term of a right-hand side whose wake part is
         ``E v0``, its first rows only (``v0`` (n_te, m), as the inputs' ``B = A Bn`` has it).
         ``P R E`` is the Woodbury piece of each shift (cached, needed by the solve anyway), so
         this costs two (K, n_te) products a column instead of a pass over P. ``groups``: the
@@ -238,7 +264,7 @@ class StateOperator:
         zu = np.empty((self.n_bound, v0.shape[1]), dtype=np.result_type(v0, np.array([z for _, _, z in groups])))
         for cols, (u, _), z in groups:
             zu[:, cols] = z * (u @ v0[:, cols])
-        return self._bound_solve(zu - self._p_first @ v0)
+        return zu - self._p_first @ v0
 
     def _factor(self, z):
         """Woodbury pieces for (I - P (zI - S)^{-1} E)^{-1}, cached per z."""
@@ -283,10 +309,12 @@ class StateOperator:
         #  =>  z (I - P R E) g = r_g - P r_w + z P R r_w,   R = (z I - S)^{-1}
         # the columns of each shift together, with its Woodbury pieces
         groups = _by_shift(z, self._factors(z)) if many else [(slice(None), self._factor(z), z)]
+        # the propagator's term before the bound solve (the solve is made once, at the end)
         if any(np.any(rows[1:]) for rows in self._wake_rows(r_w)):
-            rhs_g = r_g + self._apply_propagator(z * self._resolvent_wake(z, r_w) - r_w)   # one pass over P
+            term = self._stored_product(z * self._resolvent_wake(z, r_w) - r_w)   # one pass over P
         else:
-            rhs_g = r_g + self._first_row_term(r_w[self._first_row], groups)
+            term = self._first_row_term(r_w[self._first_row], groups)
+        rhs_g = r_g
         eta = None
         if self.n_delay:
             # (z I - S_eta) eta = r_eta, a delay line; S_eta eta = z eta - r_eta
@@ -300,25 +328,31 @@ class StateOperator:
                 dst[r] = acc
             rhs_g = rhs_g + self._apply_delay(z * eta - r_eta)
         te = self.trailing_edge
-        # (I - U T)^{-1} = I + U (I - T U)^{-1} T, T picks the trailing-edge rows
-        corr = np.empty_like(rhs_g, dtype=np.result_type(rhs_g, z))
-        rhs_te = rhs_g[te]
+        # (I - U T)^{-1} = I + U (I - T U)^{-1} T, T picks the trailing-edge rows; U and the
+        # propagator's term share the bound solve
+        rhs_te = rhs_g[te] + self._trailing_edge_solve(term)
         for cols, (u, lu), _ in groups:
-            corr[:, cols] = u @ scipy.linalg.lu_solve(lu, rhs_te[:, cols], check_finite=False)
-        g = (rhs_g + self._bound_solve(corr)) / z
-        e_g = np.zeros_like(r_w, dtype=np.result_type(r_w, g))
-        for k, rows in enumerate(self._wake_rows(e_g)):
-            rows[0] = g[te[self._te_offsets[k]:self._te_offsets[k + 1]]]
-        w = self._resolvent_wake(z, r_w + e_g)
-        out = [g, w]
-        prev = g
+            term[:, cols] += u @ scipy.linalg.lu_solve(lu, rhs_te[:, cols], check_finite=False)
+        g = (rhs_g + self._bound_solve(term)) / z
+        # the solution's blocks written in place: w = R (r_w + E g), Gamma_{n-o} = (r + prev) / z
+        kb, kw = self.n_bound, self.n_wake
+        x = np.empty((self.n_states, rhs.shape[1]), dtype=np.result_type(g, r_w))
+        x[:kb] = g
+        self._resolvent_wake(z, r_w, first=g[te], out=x[kb:kb + kw])
+        prev = x[:kb]
         for o in range(self.order):
-            prev = (parts[2 + o] + prev) / z
-            out.append(prev)
+            start = kb + kw + o * kb
+            block = x[start:start + kb]
+            np.add(parts[2 + o], prev, out=block)
+            block /= z
+            prev = block
         if eta is not None:
-            out.append(eta)
-        x = np.concatenate(out, axis=0)
+            x[kb * (1 + self.order) + kw:] = eta
         return x[:, 0] if vector else x
+
+
+# shifts in one call of StateOperator._factors from which P is copied along the wake rows
+_MANY_SHIFTS = 24
 
 
 def _by_shift(z, factors):

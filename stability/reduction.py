@@ -501,6 +501,9 @@ class _DelayedOperator:
     def __init__(self, A, B_delayed: np.ndarray):
         self.inner = A
         self.B_delayed = B_delayed
+        # the rows where the samples enter (B = A Bn: the bound circulation, the first wake row)
+        self.input_rows = np.flatnonzero(np.any(B_delayed != 0.0, axis=1))
+        self.B_rows = np.ascontiguousarray(B_delayed[self.input_rows])
         self.n_inner = B_delayed.shape[0]
         self.n_delay = B_delayed.shape[1]
         self.n_states = self.n_inner + self.n_delay
@@ -569,7 +572,9 @@ class ConvectedGustSystem:
         for j in range(r.shape[0]):
             acc = (rhs[na + j] + acc) / z
             r[j] = acc
-        xa = self.inner.solve_shifted(z, rhs[:na] + self.A.B_delayed @ r)
+        inner = np.array(rhs[:na], dtype=np.result_type(rhs, r))
+        inner[self.A.input_rows] += self.A.B_rows @ r        # B_r's non-zero rows only
+        xa = self.inner.solve_shifted(z, inner)
         out = np.concatenate([xa, r], axis=0)
         return out[:, 0] if vector else out
 
