@@ -515,7 +515,8 @@ class _DelayedOperator:
         x = x[:, None] if vector else x
         xa, r = x[:self.n_inner], x[self.n_inner:]
         out = np.empty_like(x, dtype=np.result_type(x, np.float64))
-        out[:self.n_inner] = np.asarray(self.inner @ xa) + self.B_delayed @ r
+        out[:self.n_inner] = np.asarray(self.inner @ xa)
+        out[self.input_rows] += self.B_rows @ r
         if self.n_delay:
             out[self.n_inner] = 0.0
             out[self.n_inner + 1:] = r[:-1]
