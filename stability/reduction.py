@@ -144,6 +144,7 @@ class KrylovBasis:
         self._AV = np.empty((self.B.shape[0], 0))
         self._VX = np.empty((self.B.shape[0], 0), order="F")    # those columns in full coordinates
         self._done = 0          # columns of V whose products with A are in _AV
+        self._held: dict = {}   # compressed A V and B (_in_compression)
         self.r = 0
         self.points: list = []
 
@@ -189,10 +190,11 @@ class KrylovBasis:
         done = min(self._done, self.r)
         if done < self.r:
             if self.r > self._AV.shape[1]:
-                # V's columns side by side (column major: a block of them is one piece of memory)
+                # V's columns side by side (column major: a block of them is one piece of memory),
+                # room for twice as many
                 for name, order in (("_AV", "C"), ("_VX", "F")):
                     old = getattr(self, name)
-                    grown = np.empty((old.shape[0], self._V.shape[1]), order=order)
+                    grown = np.empty((old.shape[0], max(2 * old.shape[1], self._V.shape[1], 64)), order=order)
                     grown[:, :done] = old[:, :done]
                     setattr(self, name, grown)
             expanded = self._VX[:, done:self.r]
@@ -201,13 +203,34 @@ class KrylovBasis:
             self._done = self.r
         return self._AV[:, :self.r], self._VX[:, :self.r]
 
+    def _in_compression(self, name: str, full: np.ndarray) -> np.ndarray:
+        """``compress(full)``, kept under ``name`` with the compression's layout: columns added
+        since are compressed, and of a grown compression (:meth:`WakeProfiles.recompress`)
+        only the new profiles' rows of the kept ones are made."""
+        if not hasattr(self.iso, "recompress"):
+            return self.iso.compress(full)
+        held = self._held.get(name)
+        layout = self.iso.layout()
+        if held is None or held[0].shape[1] > full.shape[1]:
+            y = self.iso.compress(full)
+        else:
+            y, old = held
+            if old != layout:
+                y = self.iso.recompress(full[:, :y.shape[1]], y, old)
+            if y.shape[1] < full.shape[1]:
+                y = np.hstack([y, self.iso.compress(full[:, y.shape[1]:])])
+        self._held[name] = (y, layout)
+        return y
+
     def _extend_compression(self, points, order: int) -> None:
         """Grow a compression that can (:meth:`WakeProfiles.extend`) to hold the Krylov vectors of
         ``order`` moments at ``points``, the basis carried over."""
         if self.compression is not None and hasattr(self.compression, "extend"):
             q_old = self.compression.extend(points, order)
             if q_old is not None:
-                self._V = np.asfortranarray(self.compression.embed(self.V, q_old))
+                embedded = self.compression.embed(self.V, q_old)
+                self._V = np.empty((embedded.shape[0], self._V.shape[1]), order="F")   # the room kept
+                self._V[:, :self.r] = embedded
 
     def add_moments(self, z, order: int, columns=None) -> None:
         """``order`` block moments of ``(z I - A)^{-1}`` on ``B`` (its ``columns``, default all)
@@ -276,8 +299,8 @@ class KrylovBasis:
         system, iso, V_c = self.system, self.iso, np.asfortranarray(self.V)
         AV, V = self._products()
         # V^T X = V_c^T compress(X) for any X: compress is the adjoint of expand
-        A_r = V_c.T @ iso.compress(AV)
-        B_r = V_c.T @ iso.compress(self.B)
+        A_r = V_c.T @ self._in_compression("AV", AV)
+        B_r = V_c.T @ self._in_compression("B", self.B)
         C_r = np.asarray(system.C) @ V
         D_r = np.asarray(system.D, dtype=float)
         eig = np.linalg.eigvals(A_r)
@@ -673,6 +696,24 @@ class WakeProfiles:
             src += q_old * n
             dst += q * n
         out[dst:] = y[src:]
+        return out
+
+    def layout(self) -> int:
+        """The number of profiles: compressed vectors of equal layouts line up."""
+        return self.profiles.shape[1]
+
+    def recompress(self, x: np.ndarray, y: np.ndarray, q_old: int) -> np.ndarray:
+        """``compress(x)`` from ``y``, x's compression when the layout had ``q_old`` profiles: the
+        rows of the profiles added since are the only ones made (the profiles only grow)."""
+        out = self.embed(y, q_old)
+        q, m, kb = self.profiles.shape[1], x.shape[1], self.n_bound
+        new = self.profiles[:, q_old:]
+        src, dst = kb, kb
+        for n in self.columns:
+            block = x[src:src + self.n_rows * n].reshape(self.n_rows, n * m)
+            out[dst + q_old * n:dst + q * n] = (new.T @ block).reshape(-1, m)
+            src += self.n_rows * n
+            dst += q * n
         return out
 
     def compress(self, x: np.ndarray) -> np.ndarray:
