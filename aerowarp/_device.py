@@ -220,6 +220,14 @@ def _lanes(component: np.ndarray, device: str) -> wp.array:
     return wp.array(component, dtype=kernels.lanes, device=device)
 
 
+def _leading_axis(out: wp.array) -> wp.array:
+    """``out`` viewed with a leading axis of one (any strides: a transposed output too)."""
+    if out.is_contiguous:
+        return out.reshape((1,) + out.shape)
+    return wp.array(ptr=out.ptr, shape=(1,) + tuple(out.shape), strides=(0,) + tuple(out.strides),
+                    dtype=out.dtype, device=out.device)
+
+
 def normalwash_into(out: wp.array, points: wp.array, normals: wp.array, rings: wp.array,
                     symmetry: bool, core_radius: float, col0: int, device: str,
                     block: int | None = None):
@@ -237,7 +245,7 @@ def normalwash_into(out: wp.array, points: wp.array, normals: wp.array, rings: w
                      (rows.shape[0], -(-n_span // kernels.LANE_BLOCK)),
                      [*(_lanes(c, device) for c in p), *(_lanes(c, device) for c in nrm),
                       wp.array(rows, dtype=int, device=device), rings,
-                      wp.float64(core_radius ** 2), int(col0)], [out.reshape((1,) + out.shape)],
+                      wp.float64(core_radius ** 2), int(col0)], [_leading_axis(out)],
                      {0, 1, 2, 3, 4, 5, 6}, device)
         return
     if block is None:

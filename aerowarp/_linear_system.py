@@ -47,7 +47,10 @@ class StateOperator:
 
     def __init__(self, propagator: np.ndarray, wake_shapes, trailing_edge: np.ndarray,
                  order: int, delay: np.ndarray | None = None, bound_lu=None):
-        self.propagator = np.ascontiguousarray(propagator, dtype=np.float64)
+        # C order, or Fortran order (wake ring by ring, as the CPU build gives it): then its
+        # transpose serves the Woodbury pieces without a copy
+        propagator = np.asarray(propagator, dtype=np.float64)
+        self.propagator = propagator if propagator.flags.f_contiguous else np.ascontiguousarray(propagator)
         self.bound_lu = bound_lu
         self._te_rows = None
         self.wake_shapes = tuple((int(l), int(n)) for l, n in wake_shapes)
@@ -77,7 +80,9 @@ class StateOperator:
         self._first_row = np.concatenate([self._wake_offsets[k] + np.arange(n)
                                           for k, (_, n) in enumerate(self.wake_shapes)]).astype(np.int64)
         self._p_first = None
-        self._wake_major = None        # P transposed, for the Woodbury pieces (_factors)
+        # P transposed (K_w, K), for the Woodbury pieces (_factors): P's own memory when it is
+        # held wake ring by ring, else a copy made for a call with many shifts
+        self._wake_major = self.propagator.T if not self.propagator.flags.c_contiguous else None
 
     # ------------------------------------------------------------------ pieces
     def _split(self, x):

@@ -77,7 +77,7 @@ class Wake:
 
 
 def normalwash_matrix(points, normals, ring_grids, symmetry: bool = False,
-                      core_radius: float = 1e-9, device: str = "cpu") -> np.ndarray:
+                      core_radius: float = 1e-9, device: str = "cpu", *, rings_major: bool = False) -> np.ndarray:
     """Normal-wash influence of unit vortex rings at points.
 
     Parameters
@@ -94,6 +94,9 @@ def normalwash_matrix(points, normals, ring_grids, symmetry: bool = False,
         Vortex-core cut-off (m).
     device : str
         Warp device.
+    rings_major : bool
+        Lay the matrix out ring by ring: the result is then the transpose of a C-ordered
+        (sum m n, n_p) array (Fortran order), written so by the kernel (no copy); on a CPU only.
 
     Returns
     -------
@@ -106,13 +109,19 @@ def normalwash_matrix(points, normals, ring_grids, symmetry: bool = False,
         raise ValueError(f"normals: expected shape {points.shape}, got {normals.shape}")
     device = _device.check_device(device)
     grids, n_cols = _device_grids(ring_grids, device)
+    if rings_major and str(device).startswith("cuda"):
+        raise ValueError("normalwash_matrix: rings_major is for a CPU device")
     # every column is written (a grid without rings has no columns): no zero fill
-    out = wp.empty((points.shape[0], n_cols), dtype=wp.float64, device=device)
+    if rings_major:
+        held = wp.empty((n_cols, points.shape[0]), dtype=wp.float64, device=device)
+        out = held.transpose()
+    else:
+        held = out = wp.empty((points.shape[0], n_cols), dtype=wp.float64, device=device)
     pts = _device.vec3(points, device)
     nrm = _device.vec3(normals, device)
     for g, col0 in grids:
         _device.normalwash_into(out, pts, nrm, g, symmetry, core_radius, col0, device)
-    return out.numpy()
+    return held.numpy().T if rings_major else held.numpy()
 
 
 def velocity_matrix(points, ring_grids, symmetry: bool = False, core_radius: float = 1e-9,

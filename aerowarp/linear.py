@@ -145,6 +145,14 @@ class _ColumnBatch:
         return self._target.numpy(), self._velocity.numpy()
 
 
+def _row_sums(block: np.ndarray, l: int, n: int) -> np.ndarray:
+    """``block`` (K, l n), columns ordered (row, column) of a wake, summed over its l rows:
+    (K, n), read in the block's own memory order (C or Fortran) without a copy."""
+    if block.flags.f_contiguous and not block.flags.c_contiguous:
+        return block.T.reshape(l, n, -1).sum(axis=0).T
+    return block.reshape(-1, l, n).sum(axis=1)
+
+
 class LinearUVLM:
     """Linearised discrete-time UVLM about a lattice at rest with a frozen flat wake.
 
@@ -251,8 +259,10 @@ class LinearUVLM:
         wake_grids = steady_wake(lat, v_inf, self.wake_rows, speed * self.dt)
         a0 = normalwash_matrix(lat.collocation, lat.normals, lat.rings, lat.symmetry,
                                lat.core_radius, dev)
+        # on a CPU ring by ring (the transpose of a C-ordered array): the propagator's Woodbury
+        # pieces are then one matrix product a surface (StateOperator._factors)
         a_w = normalwash_matrix(lat.collocation, lat.normals, wake_grids, lat.symmetry,
-                                lat.core_radius, dev)
+                                lat.core_radius, dev, rings_major=not str(dev).startswith("cuda"))
         # solve_with_wake's system, with A_w K (K the Kutta matrix of steady.kutta_matrix)
         # summed column by column instead of multiplied densely
         w_off = np.cumsum([0] + [l * n for l, n in self._wake_shapes])
@@ -260,7 +270,7 @@ class LinearUVLM:
         te_cols = []
         for k, ((m, n), (l, _)) in enumerate(zip(lat.shapes, self._wake_shapes)):
             cols = lat.panel_offsets[k] + (m - 1) * n + np.arange(n)
-            steady[:, cols] += a_w[:, w_off[k]:w_off[k + 1]].reshape(-1, l, n).sum(axis=1)
+            steady[:, cols] += _row_sums(a_w[:, w_off[k]:w_off[k + 1]], l, n)
             te_cols.append(np.tile(cols, l))
         gamma0 = scipy.linalg.solve(steady, -lat.normals @ v_inf)
         del steady

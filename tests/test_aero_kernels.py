@@ -95,6 +95,11 @@ def test_aic_blocks_match_numpy_rings(device, symmetry):
     np.testing.assert_allclose(vel, ref, rtol=1e-12, atol=1e-12 * scale)
     np.testing.assert_allclose(nw, np.einsum("pk,prk->pr", normals, ref), rtol=1e-12,
                                atol=1e-12 * scale)
+    if not str(device).startswith("cuda"):
+        # laid out ring by ring (written so by the kernel): the same values, Fortran order
+        by_ring = aerowarp.normalwash_matrix(points, normals, rings, symmetry, CORE, device, rings_major=True)
+        assert by_ring.flags.f_contiguous and not by_ring.flags.c_contiguous
+        np.testing.assert_array_equal(by_ring, nw)
 
 
 @pytest.mark.parametrize("device", DEVICES)

@@ -578,34 +578,34 @@ def test_gpu_code_path_on_the_cpu(monkeypatch):
 
 @pytest.mark.parametrize("bound_lu", [False, True])
 def test_many_shifts_in_one_solve_against_a_dense_build(bound_lu):
-    """Enough shifts in one solve that the Woodbury pieces come from the propagator copied along
-    the wake rows (one matrix product a surface), the rest from the strided path: both at 1e-12
-    of the dense solve, and the pieces of one shift the same either way."""
+    """The Woodbury pieces from the propagator along the wake rows (held so, as the CPU build
+    gives it, or copied from a C-ordered one for a call with many shifts) and from the strided
+    path: the solves at 1e-12 of the dense solve, and the pieces of one shift the same."""
     from aerowarp._linear_system import _MANY_SHIFTS
     lat = _pazy_like(2, 3)
     lin = LinearUVLM(lat, np.array([10.0, 0.0, 0.5]), RHO, 4)
     a = _dense_state_matrix(lin, 4)
     rng = np.random.default_rng(11)
+    base = lin.project().A
 
-    def fresh():       # an operator of its own (no pieces cached)
-        op = lin.project().A
-        if bound_lu:
-            return StateOperator(op.propagator, op.wake_shapes, op.trailing_edge, op.order, bound_lu=op.bound_lu)
-        return StateOperator(-scipy.linalg.lu_solve(op.bound_lu, op.propagator), op.wake_shapes,
-                             op.trailing_edge, op.order)
+    def fresh(order):       # an operator of its own (no pieces cached), P in the given memory order
+        p = base.propagator if bound_lu else -scipy.linalg.lu_solve(base.bound_lu, base.propagator)
+        p = np.asfortranarray(p) if order == "F" else np.ascontiguousarray(p)
+        return StateOperator(p, base.wake_shapes, base.trailing_edge, base.order,
+                             bound_lu=base.bound_lu if bound_lu else None)
 
     m = _MANY_SHIFTS + 3
     shifts = np.exp(1j * np.linspace(0.05, 3.0, m)) * np.linspace(0.8, 1.1, m)
     rhs = rng.standard_normal((lin.n_states, m))
-    op = fresh()
-    got = op.solve_shifted(shifts, rhs)
-    assert op._wake_major is not None
     want = np.stack([np.linalg.solve(z * np.eye(lin.n_states) - a, rhs[:, i]) for i, z in enumerate(shifts)], axis=1)
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
-    strided = fresh()
+    strided = fresh("C")
     u_strided, _ = strided._factor(shifts[3])
-    assert strided._wake_major is None
-    np.testing.assert_allclose(op._factor(shifts[3])[0], u_strided, rtol=0, atol=1e-13 * np.abs(u_strided).max())
+    assert strided._wake_major is None                  # one shift: no copy
+    for order in ("C", "F"):
+        op = fresh(order)
+        np.testing.assert_allclose(op.solve_shifted(shifts, rhs), want, rtol=0, atol=1e-12 * np.abs(want).max())
+        assert op._wake_major is not None
+        np.testing.assert_allclose(op._factor(shifts[3])[0], u_strided, rtol=0, atol=1e-13 * np.abs(u_strided).max())
 
 
 @pytest.mark.parametrize("bound_lu", [False, True])
