@@ -706,26 +706,25 @@ class WakeProfiles:
         """``compress(x)`` from ``y``, x's compression when the layout had ``q_old`` profiles: the
         rows of the profiles added since are the only ones made (the profiles only grow)."""
         out = self.embed(y, q_old)
-        q, m, kb = self.profiles.shape[1], x.shape[1], self.n_bound
-        new = self.profiles[:, q_old:]
-        src, dst = kb, kb
-        for n in self.columns:
-            block = x[src:src + self.n_rows * n].reshape(self.n_rows, n * m)
-            out[dst + q_old * n:dst + q * n] = (new.T @ block).reshape(-1, m)
-            src += self.n_rows * n
+        q, dst = self.profiles.shape[1], self.n_bound
+        for n, coefficients in zip(self.columns, self._coefficients(x, self.profiles[:, q_old:])):
+            out[dst + q_old * n:dst + q * n] = coefficients
             dst += q * n
+        return out
+
+    def _coefficients(self, x: np.ndarray, profiles: np.ndarray) -> list:
+        """Each surface's wake block of x (n_states, m) on ``profiles`` (L, q'): (q' n, m) each."""
+        m, start, out = x.shape[1], self.n_bound, []
+        for n in self.columns:
+            block = x[start:start + self.n_rows * n].reshape(self.n_rows, n * m)
+            out.append((profiles.T @ block).reshape(-1, m))
+            start += self.n_rows * n
         return out
 
     def compress(self, x: np.ndarray) -> np.ndarray:
         """(n_states, m) -> (n_compressed, m)."""
-        kb, kw, m = self.n_bound, self.n_wake, x.shape[1]
-        parts, start = [x[:kb]], kb
-        for n in self.columns:
-            block = x[start:start + self.n_rows * n].reshape(self.n_rows, n * m)
-            parts.append((self.profiles.T @ block).reshape(-1, m))
-            start += self.n_rows * n
-        parts.append(x[kb + kw:])
-        return np.concatenate(parts, axis=0)
+        kb, kw = self.n_bound, self.n_wake
+        return np.concatenate([x[:kb], *self._coefficients(x, self.profiles), x[kb + kw:]], axis=0)
 
     def expand(self, y: np.ndarray) -> np.ndarray:
         """(n_compressed, m) -> (n_states, m)."""
