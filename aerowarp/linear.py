@@ -429,10 +429,14 @@ class LinearUVLM:
             start += r.shape[0] * r.shape[1]
         wake_sources = [_closed_ring_segments(r, g, dev)
                         for r, g in zip(grids[n_bound:], gammas[n_bound:])]
-        ring_map3_t = self._ring_map3.T.tocsr()
+        # the three components' maps as one block-diagonal product: the kernel's (3, columns,
+        # points) output is one (3 columns, points) operand, the result a (3, 3 n_v, points) view
+        ring_map3_t = sp.block_diag([self._ring_map3.T] * 3, format="csr")
         te_off = np.cumsum([0] + [n + 1 for _, n in lat.shapes])
         # the wake's first row is the trailing-edge ring line (self._te_map)
-        te_maps = [self._te_map3[3 * te_off[k]:3 * te_off[k + 1]].T.tocsr() for k in range(n_bound)]
+        te_maps = [sp.block_diag([self._te_map3[3 * te_off[k]:3 * te_off[k + 1]].T] * 3, format="csr")
+                   for k in range(n_bound)]
+        n3 = 3 * self.n_vertices
         on_gpu = _column_threads(dev)
         batch = _POINT_BATCH * (4 if on_gpu else 1)     # threads are (point, column) on a GPU
         if wake_input is not None and not on_gpu:
@@ -450,7 +454,7 @@ class LinearUVLM:
             for rings, seg_gamma, v_start in sources:
                 group.launch(rings, seg_gamma, v_start, int(lat.symmetry), core2, d_bound)
             # dv/d(ring vertices) -> dv/d(lattice vertices), per component, the points last
-            jac = np.stack([ring_map3_t @ d for d in group.host(d_bound)])
+            jac = (ring_map3_t @ group.host(d_bound).reshape(-1, group.padded)).reshape(3, n3, -1)
             jac_w = None
             if wake_input is not None:
                 jac_w = np.zeros((hi - lo, 3, self.wake_rows + 1, wake_input.shape[1]))
@@ -459,7 +463,7 @@ class LinearUVLM:
                 d_wake = group.zeros(3 * n_rows * (n + 1))
                 group.launch(rings, seg_gamma, 0, int(lat.symmetry), core2, d_wake)
                 first, rest = group.wake_rows(d_wake, n_rows, n, k)
-                jac += np.stack([te_maps[k] @ d for d in first])
+                jac += (te_maps[k] @ first.reshape(-1, group.padded)).reshape(3, n3, -1)
                 if jac_w is not None:
                     jac_w[:, :, 1:] += rest
             grad, vel = group.target()
@@ -547,7 +551,9 @@ class LinearUVLM:
             hi = min(lo + _POINT_BATCH, self.n_segments)
             vm = velocity_components(self._mid[lo:hi], grids, self.lattice.symmetry,
                                      self.lattice.core_radius, self.device)
-            tv = sum(t[:, lo:hi, c] @ vm[c] for c in range(3))
+            # the three components in one product: (q, 3 points) by (3 points, rings)
+            tv = (np.ascontiguousarray(t[:, lo:hi].transpose(0, 2, 1)).reshape(q, -1)
+                  @ vm.reshape(-1, vm.shape[-1]))
             c_gamma += tv[:, :kb]
             c_wake += tv[:, kb:]
         # geometry: the induced velocity's sources and targets, the segment vectors

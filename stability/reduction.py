@@ -114,6 +114,9 @@ class _Identity:
     def expand(self, y):
         return y
 
+    def expand_into(self, y, out):
+        out[...] = y
+
 
 class KrylovBasis:
     """An orthonormal basis of Krylov directions of a linear system, grown block by block, and the
@@ -191,14 +194,15 @@ class KrylovBasis:
         if done < self.r:
             if self.r > self._AV.shape[1]:
                 # V's columns side by side (column major: a block of them is one piece of memory),
-                # room for twice as many
+                # room for twice as many (the error control's rounds add a fifth to a half of the
+                # first projection's columns: at most one copy)
                 for name, order in (("_AV", "C"), ("_VX", "F")):
                     old = getattr(self, name)
-                    grown = np.empty((old.shape[0], max(2 * old.shape[1], self._V.shape[1], 64)), order=order)
+                    grown = np.empty((old.shape[0], max(2 * old.shape[1], 2 * self.r, 64)), order=order)
                     grown[:, :done] = old[:, :done]
                     setattr(self, name, grown)
             expanded = self._VX[:, done:self.r]
-            expanded[...] = self.iso.expand(self._V[:, done:self.r])
+            self.iso.expand_into(self._V[:, done:self.r], expanded)
             self._AV[:, done:self.r] = np.asarray(self.system.A @ np.ascontiguousarray(expanded))
             self._done = self.r
         return self._AV[:, :self.r], self._VX[:, :self.r]
@@ -728,14 +732,25 @@ class WakeProfiles:
 
     def expand(self, y: np.ndarray) -> np.ndarray:
         """(n_compressed, m) -> (n_states, m)."""
-        kb, m, q = self.n_bound, y.shape[1], self.profiles.shape[1]
-        out = np.empty((self.n_states, m))
+        out = np.empty((self.n_states, y.shape[1]), order="F")
+        self.expand_into(y, out)
+        return out
+
+    def expand_into(self, y: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`expand` written into ``out`` (n_states, m). Column by column when both are
+        column-major (a basis buffer's block): each column's wake block is one (L, n) product,
+        made in place, with no copy of ``y`` or of the result."""
+        kb, m, q, rows = self.n_bound, y.shape[1], self.profiles.shape[1], self.n_rows
+        column_major = y.flags.f_contiguous and out.flags.f_contiguous
         out[:kb] = y[:kb]
         src, dst = kb, kb
         for n in self.columns:
-            block = y[src:src + q * n].reshape(q, n * m)
-            out[dst:dst + self.n_rows * n] = (self.profiles @ block).reshape(-1, m)
+            if column_major:
+                # the transposes are C-ordered (m, states): a column's block is (q, n), resp. (L, n)
+                np.matmul(self.profiles, y.T[:, src:src + q * n].reshape(m, q, n),
+                          out=out.T[:, dst:dst + rows * n].reshape(m, rows, n))
+            else:
+                out[dst:dst + rows * n] = (self.profiles @ y[src:src + q * n].reshape(q, n * m)).reshape(-1, m)
             src += q * n
-            dst += self.n_rows * n
+            dst += rows * n
         out[dst:] = y[src:]
-        return out

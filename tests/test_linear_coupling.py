@@ -164,6 +164,14 @@ def test_wake_profile_compression_gives_the_same_rom():
         np.testing.assert_allclose(small.frequency_response(z), h, rtol=0, atol=1e-10 * np.abs(h).max())
     y = rng.normal(size=(profiles.n_compressed, 3))
     np.testing.assert_allclose(profiles.compress(profiles.expand(y)), y, rtol=0, atol=1e-14)
+    # a basis buffer's block: column-major in and out, the columns' products made in place,
+    # the buffer's other columns untouched; the same as the row-major expansion
+    buffer = np.full((profiles.n_states, 7), np.nan, order="F")
+    block = np.asfortranarray(rng.normal(size=(profiles.n_compressed, 5)))[:, 1:4]
+    profiles.expand_into(block, buffer[:, 2:5])
+    np.testing.assert_allclose(buffer[:, 2:5], profiles.expand(np.ascontiguousarray(block)), rtol=0,
+                               atol=1e-14)
+    assert np.isnan(buffer[:, [0, 1, 5, 6]]).all()
 
 
 
