@@ -155,20 +155,43 @@ def velocity_components(points, ring_grids, symmetry: bool = False, core_radius:
     (1/m, G frame), each component's matrix contiguous (three plain matrix products contract
     it with weights on the points)."""
     points = _points(points)
+    return next(velocity_component_batches(points, ring_grids, max(points.shape[0], 1), symmetry,
+                                           core_radius, device))[1]
+
+
+def velocity_component_batches(points, ring_grids, batch: int, symmetry: bool = False,
+                               core_radius: float = 1e-9, device: str = "cpu"):
+    """:func:`velocity_components` of ``points`` in batches of at most ``batch`` points, for a
+    matrix too large to hold whole: yields ``(rows, V)``, ``rows`` a slice of the points and
+    ``V`` (3, its points, sum m n). One buffer serves every batch (fresh memory for each costs
+    its page faults, a fifth of the kernel's time): on a CPU ``V`` is a view of it, valid until
+    the next batch (no points: one empty batch)."""
+    points = _points(points)
+    if int(batch) != batch or batch < 1:
+        raise ValueError(f"batch must be a positive integer, got {batch!r}")
     device = _device.check_device(device)
     grids, n_cols = _device_grids(ring_grids, device)
-    if str(device).startswith("cuda"):
-        out = wp.zeros((points.shape[0], n_cols), dtype=wp.vec3d, device=device)
-        pts = _device.vec3(points, device)
-        for g, col0 in grids:
-            _device.velocity_into(out, pts, g, symmetry, core_radius, col0, device)
-        return np.ascontiguousarray(np.moveaxis(out.numpy(), -1, 0))
-    # every column of every row is written (a grid without rings has no columns): no zero fill
-    out = wp.empty((3, points.shape[0], n_cols), dtype=wp.float64, device=device)
-    packed = _device.pack_lanes([points], symmetry)
-    for g, col0 in grids:
-        _device.velocity_components_into(out, packed, g, core_radius, col0, device)
-    return out.numpy()
+    cuda = str(device).startswith("cuda")
+    held, size = None, None
+    for lo in range(0, max(points.shape[0], 1), int(batch)):     # no points: one empty batch
+        part = points[lo:lo + int(batch)]
+        if part.shape[0] != size:       # the first batch, and a shorter last one
+            size = part.shape[0]
+            # every column of every row is written on a CPU (a grid without rings has no
+            # columns): no zero fill; a GPU's kernel adds
+            held = (wp.empty((size, n_cols), dtype=wp.vec3d, device=device) if cuda
+                    else wp.empty((3, size, n_cols), dtype=wp.float64, device=device))
+        if cuda:
+            held.zero_()
+            pts = _device.vec3(part, device)
+            for g, col0 in grids:
+                _device.velocity_into(held, pts, g, symmetry, core_radius, col0, device)
+            yield slice(lo, lo + part.shape[0]), np.ascontiguousarray(np.moveaxis(held.numpy(), -1, 0))
+        else:
+            packed = _device.pack_lanes([part], symmetry)
+            for g, col0 in grids:
+                _device.velocity_components_into(held, packed, g, core_radius, col0, device)
+            yield slice(lo, lo + part.shape[0]), held.numpy()
 
 
 def bound_aic(lattice: Lattice, device: str = "cpu") -> np.ndarray:

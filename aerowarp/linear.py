@@ -17,7 +17,7 @@ import warp as wp
 
 from . import _device, _forces, _linear_kernels
 from ._linear_system import LinearSystem, StateOperator
-from .influence import Wake, normalwash_matrix, segment_sets, velocity_components
+from .influence import Wake, normalwash_matrix, segment_sets, velocity_component_batches
 from .lattice import Lattice, collocation_vertex_map, ring_vertex_map
 from .normalwash import _closed_ring_segments, _expand_xyz, _target_terms
 
@@ -446,11 +446,22 @@ class LinearUVLM:
         if on_gpu:
             row_eye = [_device.scalars(np.eye(3 * (n + 1)), dev) for _, n in lat.shapes]
             on_device = [None if w is None else _device.scalars(w, dev) for w in inputs]
+        held = {}       # the outputs' buffers, zeroed for each batch of their size (fresh memory
+                        # for each costs its page faults)
+
+        def zeros(group, columns: int, key):
+            out = held.get((key, group.padded))
+            if out is None:
+                out = held[key, group.padded] = group.zeros(columns)
+            else:
+                out.zero_()
+            return out
+
         for lo in range(0, points.shape[0], batch):
             hi = min(lo + batch, points.shape[0])
             group = (_ColumnBatch(points[lo:hi], dev, row_eye, on_device) if on_gpu
                      else _LaneBatch(points[lo:hi], dev, inputs))
-            d_bound = group.zeros(3 * start)
+            d_bound = zeros(group, 3 * start, "bound")
             for rings, seg_gamma, v_start in sources:
                 group.launch(rings, seg_gamma, v_start, int(lat.symmetry), core2, d_bound)
             # dv/d(ring vertices) -> dv/d(lattice vertices), per component, the points last
@@ -460,7 +471,7 @@ class LinearUVLM:
                 jac_w = np.zeros((hi - lo, 3, self.wake_rows + 1, wake_input.shape[1]))
             for k, ((rings, seg_gamma), (_, n)) in enumerate(zip(wake_sources, lat.shapes)):
                 n_rows = rings.shape[0]
-                d_wake = group.zeros(3 * n_rows * (n + 1))
+                d_wake = zeros(group, 3 * n_rows * (n + 1), k)
                 group.launch(rings, seg_gamma, 0, int(lat.symmetry), core2, d_wake)
                 first, rest = group.wake_rows(d_wake, n_rows, n, k)
                 jac += (te_maps[k] @ first.reshape(-1, group.padded)).reshape(3, n3, -1)
@@ -547,12 +558,10 @@ class LinearUVLM:
         c_wake = _dense(self._s_wake.T @ c_seg.T).T
         # induced velocity of unit bound and wake rings at the segment midpoints
         grids = list(self.lattice.rings) + list(self.reference_wake.vertices)
-        for lo in range(0, self.n_segments, _POINT_BATCH):
-            hi = min(lo + _POINT_BATCH, self.n_segments)
-            vm = velocity_components(self._mid[lo:hi], grids, self.lattice.symmetry,
-                                     self.lattice.core_radius, self.device)
+        for rows, vm in velocity_component_batches(self._mid, grids, _POINT_BATCH, self.lattice.symmetry,
+                                                   self.lattice.core_radius, self.device):
             # the three components in one product: (q, 3 points) by (3 points, rings)
-            tv = (np.ascontiguousarray(t[:, lo:hi].transpose(0, 2, 1)).reshape(q, -1)
+            tv = (np.ascontiguousarray(t[:, rows].transpose(0, 2, 1)).reshape(q, -1)
                   @ vm.reshape(-1, vm.shape[-1]))
             c_gamma += tv[:, :kb]
             c_wake += tv[:, kb:]

@@ -123,6 +123,8 @@ def test_normalwash_rejects_bad_shapes():
         aerowarp.velocity_matrix(np.zeros((2, 3)), np.zeros((2, 3)))
     with pytest.raises(ValueError, match="unknown or unavailable Warp device"):
         aerowarp.velocity_matrix(np.zeros((2, 3)), np.zeros((2, 2, 3)), device="tpu:7")
+    with pytest.raises(ValueError, match="batch must be a positive integer, got 0"):
+        next(aerowarp.influence.velocity_component_batches(np.zeros((2, 3)), np.zeros((2, 2, 3)), 0))
 
 
 @pytest.mark.parametrize("device", DEVICES)
@@ -203,6 +205,12 @@ def test_cpu_lane_kernels_match_numpy(symmetry, n_points):
     comps = aerowarp.influence.velocity_components(points, rings, symmetry, CORE, "cpu")
     assert comps.shape == (3, n_points, lat.n_panels) and comps[0].flags.c_contiguous
     np.testing.assert_allclose(np.moveaxis(comps, 0, -1), ref, rtol=1e-11, atol=1e-12 * np.abs(ref).max())
+    # in batches of 4 through one buffer: each batch is the whole matrix's rows, the last shorter
+    batches = [(rows, v.copy()) for rows, v in
+               aerowarp.influence.velocity_component_batches(points, rings, 4, symmetry, CORE, "cpu")]
+    assert [(r.start, r.stop) for r, _ in batches] == [(lo, min(lo + 4, n_points)) for lo in range(0, n_points, 4)]
+    for rows, v in batches:
+        np.testing.assert_array_equal(v, comps[:, rows])
     gamma = rng.standard_normal(lat.n_panels)
     (bound,) = segment_sets(lat, gamma, None, "cpu")
     vel = wp.array(np.ones((n_points, 3)), **cpu)      # the kernel adds to it
