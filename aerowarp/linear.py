@@ -27,6 +27,11 @@ __all__ = ["LinearUVLM", "LinearSystem", "StateOperator"]
 #: the dense (batch, 3 n_v) blocks).
 _POINT_BATCH = 256
 
+#: Points per batch of the velocity influence of the unit rings at the segment midpoints on a CPU
+#: (its buffer is 3 x batch x rings doubles: 31 MB on the AePW3 Pazy's 20-chord wake, where 256 points'
+#: 62 MB made the linear UVLM's projection about 7 % slower, 0.285-0.301 s against 0.247-0.282 s).
+_VELOCITY_BATCH = 128
+
 _INPUT_NAMES = ("dzeta", "dzeta_dot", "du_ext")
 
 
@@ -558,7 +563,8 @@ class LinearUVLM:
         c_wake = _dense(self._s_wake.T @ c_seg.T).T
         # induced velocity of unit bound and wake rings at the segment midpoints
         grids = list(self.lattice.rings) + list(self.reference_wake.vertices)
-        for rows, vm in velocity_component_batches(self._mid, grids, _POINT_BATCH, self.lattice.symmetry,
+        batch = _POINT_BATCH if _column_threads(self.device) else _VELOCITY_BATCH
+        for rows, vm in velocity_component_batches(self._mid, grids, batch, self.lattice.symmetry,
                                                    self.lattice.core_radius, self.device):
             # the three components in one product: (q, 3 points) by (3 points, rings)
             tv = (np.ascontiguousarray(t[:, rows].transpose(0, 2, 1)).reshape(q, -1)
