@@ -747,8 +747,9 @@ class WakeProfiles:
         for n in self.columns:
             if column_major:
                 # the transposes are C-ordered (m, states): a column's block is (q, n), resp. (L, n)
-                np.matmul(self.profiles, y.T[:, src:src + q * n].reshape(m, q, n),
-                          out=out.T[:, dst:dst + rows * n].reshape(m, rows, n))
+                target = out.T[:, dst:dst + rows * n].reshape(m, rows, n)   # a view: split last axis
+                assert np.may_share_memory(target, out)
+                np.matmul(self.profiles, y.T[:, src:src + q * n].reshape(m, q, n), out=target)
             else:
                 out[dst:dst + rows * n] = (self.profiles @ y[src:src + q * n].reshape(q, n * m)).reshape(-1, m)
             src += q * n
