@@ -201,8 +201,8 @@ class StateOperator:
         w_{r-1}) / z (z a scalar, or one shift per column of v; ``first`` (n_te, m), trailing-edge
         order, optional), written into ``out`` (K_w, m) if given."""
         if out is None:
-            out = np.empty(v.shape, dtype=np.result_type(v, np.asarray(z), np.float64,
-                                                           v if first is None else first))
+            extra = () if first is None else (first,)
+            out = np.empty(v.shape, dtype=np.result_type(v, np.asarray(z), np.float64, *extra))
         inv = 1.0 / np.asarray(z)
         for k, (src, dst) in enumerate(zip(self._wake_rows(v), self._wake_rows(out))):
             if first is None:

@@ -169,12 +169,13 @@ def velocity_component_batches(points, ring_grids, batch: int, symmetry: bool = 
     points = _points(points)
     if int(batch) != batch or batch < 1:
         raise ValueError(f"batch must be a positive integer, got {batch!r}")
+    batch = int(batch)
     device = _device.check_device(device)
     grids, n_cols = _device_grids(ring_grids, device)
     cuda = str(device).startswith("cuda")
     held, size = None, None
-    for lo in range(0, max(points.shape[0], 1), int(batch)):     # no points: one empty batch
-        part = points[lo:lo + int(batch)]
+    for lo in range(0, max(points.shape[0], 1), batch):     # no points: one empty batch
+        part = points[lo:lo + batch]
         if part.shape[0] != size:       # the first batch, and a shorter last one
             size = part.shape[0]
             # every column of every row is written on a CPU (a grid without rings has no
@@ -186,12 +187,12 @@ def velocity_component_batches(points, ring_grids, batch: int, symmetry: bool = 
             pts = _device.vec3(part, device)
             for g, col0 in grids:
                 _device.velocity_into(held, pts, g, symmetry, core_radius, col0, device)
-            yield slice(lo, lo + part.shape[0]), np.ascontiguousarray(np.moveaxis(held.numpy(), -1, 0))
+            yield slice(lo, lo + size), np.ascontiguousarray(np.moveaxis(held.numpy(), -1, 0))
         else:
             packed = _device.pack_lanes([part], symmetry)
             for g, col0 in grids:
                 _device.velocity_components_into(held, packed, g, core_radius, col0, device)
-            yield slice(lo, lo + part.shape[0]), held.numpy()
+            yield slice(lo, lo + size), held.numpy()
 
 
 def bound_aic(lattice: Lattice, device: str = "cpu") -> np.ndarray:

@@ -536,6 +536,10 @@ class _DelayedOperator:
         self.n_states = self.n_inner + self.n_delay
         self.shape = (self.n_states, self.n_states)
 
+    def add_delayed(self, out: np.ndarray, r: np.ndarray) -> None:
+        """``out[:n_inner] += B_delayed r``, on the rows where the samples enter only."""
+        out[self.input_rows] += self.B_rows @ r
+
     def __matmul__(self, x):
         x = np.asarray(x)
         vector = x.ndim == 1
@@ -543,7 +547,7 @@ class _DelayedOperator:
         xa, r = x[:self.n_inner], x[self.n_inner:]
         out = np.empty_like(x, dtype=np.result_type(x, np.float64))
         out[:self.n_inner] = np.asarray(self.inner @ xa)
-        out[self.input_rows] += self.B_rows @ r
+        self.add_delayed(out, r)
         if self.n_delay:
             out[self.n_inner] = 0.0
             out[self.n_inner + 1:] = r[:-1]
@@ -601,7 +605,7 @@ class ConvectedGustSystem:
             acc = (rhs[na + j] + acc) / z
             r[j] = acc
         inner = np.array(rhs[:na], dtype=np.result_type(rhs, r))
-        inner[self.A.input_rows] += self.A.B_rows @ r        # B_r's non-zero rows only
+        self.A.add_delayed(inner, r)
         xa = self.inner.solve_shifted(z, inner)
         out = np.concatenate([xa, r], axis=0)
         return out[:, 0] if vector else out
