@@ -880,14 +880,15 @@ def linear_system(wing, velocity: float, density: float = 1.225, alpha_deg: floa
     their rates ``<name>_rate`` (rad/s), then ``gust_w``, the vertical gust velocity (m/s) at the root's
     leading edge (the lattice's vertex (0, 0), ``LinearModel.gust_reference``), convected
     downstream at the free-stream speed: a vertex at ``x`` sees it ``(x - x_ref) / V`` later
-    (with ``convected_gust=False``, at once). Outputs: the modal coordinates ``eta0..``, the
-    tip displacement ``tip_x, tip_y, tip_z`` (m, G), the clamp's reaction ``root_Fx .. root_Mz``
-    (changes from the equilibrium: N, N m about the root, G) and each surface's hinge moment
-    ``hinge_<name>`` (N m, positive in the deflection's sense). See :func:`linear_model`.
+    (with ``convected_gust=False``, at once), and last, with the root pitch, ``root_pitch_acc``
+    (rad/s^2). Outputs: the modal coordinates ``eta0..``, the tip displacement ``tip_x, tip_y,
+    tip_z`` (m, G), the clamp's reaction ``root_Fx .. root_Mz`` (changes from the equilibrium: N,
+    N m about the root, G) and each surface's hinge moment ``hinge_<name>`` (N m, positive in the
+    deflection's sense). See :func:`linear_model`.
 
-    (and last, with the root pitch, ``root_pitch_acc`` in rad/s^2). A surface or the pitch
-    chosen in ``inputs`` without its rate (and acceleration) takes them from its deflections
-    (backward differences, one or two more states: :func:`~stability.statespace.select_signals`).
+    A surface or the pitch chosen in ``inputs`` without its rate (and acceleration) takes them
+    from its deflections (backward differences, one or two more states:
+    :func:`~stability.statespace.select_signals`).
     ``continuous=True`` maps the discrete model by the inverse Tustin transform
     (:func:`stability.timebase.to_continuous`; its pure delays become fast real poles at
     ``-2/dt``); design discrete controllers with ``control.dlqr`` on the discrete model, or

@@ -53,6 +53,11 @@ MAX_WAKE_GROWTH = 1e8
 #: more accuracy (its sign and first digit are settled).
 RELATIVE_DAMPING_TOL = 0.1
 
+#: The largest rounding (relative to the largest response of an output to an input over the
+#: points) that a reduced model's response may carry as a sum over its eigenvectors; beyond it
+#: the response is solved from the Schur form instead (:meth:`ResponseCheck.reduced`).
+MODAL_ROUNDING_TOL = 1e-6
+
 
 @dataclass(frozen=True)
 class RomError:
@@ -279,23 +284,20 @@ class ResponseCheck:
 
     def reduced(self, rom, points, inputs=None) -> np.ndarray:
         """The reduced model's outputs (q, p, m) at ``points`` (p the ``inputs``, positions in
-        the check's, default all): one Schur form of its A, then a triangular solve a point."""
+        the check's, default all): a sum over the eigenvectors of its A (one eigendecomposition
+        for all points), or, where that sum's rounding could exceed ``MODAL_ROUNDING_TOL`` of
+        the response (ill-conditioned eigenvectors, terms that cancel), one Schur form and a
+        triangular solve a point. numpy's ``eig`` works without the interpreter's lock, so the
+        check runs beside another thread's work (``eigvals`` and scipy's ``schur`` hold it)."""
         points = np.asarray(points, dtype=complex)
         U = self.directions(points)
         if inputs is not None:
             U = U[:, list(inputs)]
         A_r = np.asarray(rom.A, dtype=float)
-        r = A_r.shape[0]
-        T, Z = complex_schur(A_r)
-        CZ = np.asarray(rom.C)[self.rows] @ Z
-        BZ = Z.conj().T @ np.asarray(rom.B)
-        D = np.asarray(rom.D)[self.rows]
-        # (z I - T) y = Z^H B u for every point at once: back substitution, one row of T a step
-        b = np.einsum("ri,ipm->rpm", BZ, U)
-        y = np.empty_like(b)
-        for k in range(r - 1, -1, -1):
-            y[k] = (b[k] + np.tensordot(T[k, k + 1:], y[k + 1:], axes=1)) / (points - T[k, k])
-        return np.einsum("qr,rpm->qpm", CZ, y) + np.einsum("qi,ipm->qpm", D, U)
+        B, C = np.asarray(rom.B), np.asarray(rom.C)[self.rows]
+        fed = np.einsum("qi,ipm->qpm", np.asarray(rom.D)[self.rows], U)
+        h = _modal_response(A_r, B, C, U, points, fed)
+        return h if h is not None else _schur_response(A_r, B, C, U, points) + fed
 
     def errors(self, rom, points, states: bool = True, inputs=None) -> list:
         """Per input: the relative error of ``rom``'s response at each of ``points`` (per output,
@@ -491,6 +493,36 @@ def solve_full_order(full, structure, system, which=None, tol: float = 1e-10,
         ok.append(converged)
     return FullOrderModes(np.array(out, dtype=complex), np.asarray(start), np.array(iters, dtype=int),
                           np.array(res), np.array(ok, dtype=bool), time.perf_counter() - t0)
+
+
+def _modal_response(a, b, c, u, points, fed):
+    """``c (zI - a)^{-1} b u + fed`` (q, p, m) at each of ``points`` as a sum over the
+    eigenvectors of ``a``, or None where the sum's rounding, ``eps`` times the sum of its terms'
+    magnitudes, could exceed ``MODAL_ROUNDING_TOL`` of the largest response of an output to an
+    input over the points (or the eigenvectors are singular)."""
+    lam, x = np.linalg.eig(a)
+    try:
+        xb = np.linalg.solve(x, b)
+    except np.linalg.LinAlgError:
+        return None
+    cx = c @ x
+    y = np.einsum("ri,ipm->rpm", xb, u) / (points[None, None, :] - lam[:, None, None])
+    h = np.einsum("qr,rpm->qpm", cx, y) + fed
+    terms = np.einsum("qr,rpm->qpm", np.abs(cx), np.abs(y)) + np.abs(fed)
+    scale = np.maximum(np.abs(h).max(axis=2, keepdims=True), 1e-300)
+    rounding = np.finfo(float).eps * float((terms / scale).max(initial=0.0))
+    return h if rounding <= MODAL_ROUNDING_TOL else None
+
+
+def _schur_response(a, b, c, u, points):
+    """``c (zI - a)^{-1} b u`` (q, p, m) at each of ``points`` from one complex Schur form of
+    ``a``: back substitution for all points at once, one row of the triangle a step."""
+    t, z = complex_schur(a)
+    bz = np.einsum("ri,ipm->rpm", z.conj().T @ b, u)
+    y = np.empty_like(bz)
+    for k in range(a.shape[0] - 1, -1, -1):
+        y[k] = (bz[k] + np.tensordot(t[k, k + 1:], y[k + 1:], axes=1)) / (points - t[k, k])
+    return np.einsum("qr,rpm->qpm", c @ z, y)
 
 
 def complex_schur(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

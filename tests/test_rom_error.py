@@ -255,12 +255,13 @@ def test_pazy_3_deg_early_event_is_confirmed_by_the_full_order_model():
 
 def test_complex_schur_and_the_reduced_response_against_dense_solves():
     """``complex_schur`` is a unitary triangularisation with the matrix's eigenvalues (its 2 x 2
-    blocks rotated one by one); ``ResponseCheck.reduced`` (one Schur form, back substitution at
-    all points at once) equals ``C (zI - A)^{-1} B u + D u`` solved densely at each point, a
-    deflection input's rate column included."""
+    blocks rotated one by one); ``ResponseCheck.reduced`` equals ``C (zI - A)^{-1} B u + D u``
+    solved densely at each point, a deflection input's rate column included: as a sum over the
+    eigenvectors, and from the Schur form (back substitution at all points at once) where that
+    sum could lose digits (a nearly defective A)."""
     from types import SimpleNamespace
 
-    from stability.fullorder import ResponseCheck, complex_schur
+    from stability.fullorder import ResponseCheck, _modal_response, _schur_response, complex_schur
 
     rng = np.random.default_rng(7)
     n, n_in, q = 40, 3, 4
@@ -277,6 +278,22 @@ def test_complex_schur_and_the_reduced_response_against_dense_solves():
     points = np.exp(1j * np.array([0.0, 0.1, 0.7, 2.0]))
     got = check.reduced(rom, points)
     U = check.directions(points)
-    for k, zk in enumerate(points):
-        want = rom.C[:3] @ np.linalg.solve(zk * np.eye(n) - a, rom.B @ U[:, :, k]) + rom.D[:3] @ U[:, :, k]
-        np.testing.assert_allclose(got[:, :, k], want, rtol=1e-11, atol=1e-12 * np.abs(want).max())
+    def dense(rom_):
+        return np.stack([rom_.C[:3] @ np.linalg.solve(zk * np.eye(n) - rom_.A, rom_.B @ U[:, :, k])
+                         + rom_.D[:3] @ U[:, :, k] for k, zk in enumerate(points)], axis=-1)
+
+    want = dense(rom)
+    scale = np.abs(want).max()
+    np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-12 * scale)
+    fed = np.einsum("qi,ipm->qpm", rom.D[:3], U)
+    modal = _modal_response(a, rom.B, rom.C[:3], U, points, fed)
+    assert modal is not None            # a random matrix: well-conditioned eigenvectors
+    np.testing.assert_allclose(modal, want, rtol=1e-11, atol=1e-12 * scale)
+    np.testing.assert_allclose(_schur_response(a, rom.B, rom.C[:3], U, points) + fed, want, rtol=1e-11,
+                               atol=1e-12 * scale)
+    # a Jordan block barely split (eigenvector condition ~1e13): the modal sum declines, and the
+    # response comes from the Schur form
+    jordan = 0.5 * np.eye(n) + np.diag(np.ones(n - 1), 1) + np.diag(1e-14 * np.arange(n))
+    near = SimpleNamespace(A=jordan, B=rom.B, C=rom.C, D=rom.D)
+    assert _modal_response(jordan, rom.B, rom.C[:3], U, points, fed) is None
+    np.testing.assert_allclose(check.reduced(near, points), dense(near), rtol=1e-9)
