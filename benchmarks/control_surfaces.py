@@ -32,7 +32,7 @@ SURFACES = (ControlSurface("aileron", (0.35, 0.5), 0.75), ControlSurface("flap",
 OUTPUTS = ["tip_z", "root_Fz", "root_Mx", "root_My", "hinge_aileron", "hinge_flap"]
 
 
-def _alternated(builds: dict, repeats: int) -> dict:
+def alternated(builds: dict, repeats: int) -> dict:
     """Each build timed ``repeats`` times, the builds in turn (a machine's drift shared by all):
     {label: (seconds of each round, the last result)}."""
     times, out = {label: [] for label in builds}, {}
@@ -44,7 +44,7 @@ def _alternated(builds: dict, repeats: int) -> dict:
     return {label: (times[label], out[label]) for label in builds}
 
 
-def _ratio(a: list, b: list) -> float:
+def median_ratio(a: list, b: list) -> float:
     """The median of the rounds' ratios ``a / b``."""
     return statistics.median(x / y for x, y in zip(a, b))
 
@@ -54,7 +54,7 @@ def main() -> None:
     wing = stability.cases.pazy(n_chord=16, n_span=30)
     with_surfaces = wing.replace(control_surfaces=SURFACES)
     stability.linear_system(wing, 40.0, alpha_deg=5.0)          # warm-up: kernels and element functions
-    built = _alternated({"gust only": lambda: stability.linear_system(wing, 40.0, alpha_deg=5.0),
+    built = alternated({"gust only": lambda: stability.linear_system(wing, 40.0, alpha_deg=5.0),
                          "aileron + flap, 6 outputs": lambda: stability.linear_system(
                              with_surfaces, 40.0, alpha_deg=5.0, outputs=OUTPUTS)}, 3)
     print("| linear system, deformed Pazy, 5 deg, 40 m/s (3 rounds, alternated) | seconds (median) | states |")
@@ -62,7 +62,7 @@ def main() -> None:
     for label, (seconds, system) in built.items():
         print(f"| {label} | {statistics.median(seconds):.2f} | {system.nstates} |")
     (g, _), (c, _) = built.values()
-    print(f"| ratio (median of the rounds'; target at most 1.2) | {_ratio(c, g):.2f} | |")
+    print(f"| ratio (median of the rounds'; target at most 1.2) | {median_ratio(c, g):.2f} | |")
 
     small = stability.cases.pazy(n_chord=8, n_span=20).replace(control_surfaces=SURFACES[:1])
     lm = stability.linear_model(small, 30.0, alpha_deg=3.0, n_modes=8)
@@ -85,7 +85,7 @@ def main() -> None:
     for label, values in rates.items():
         print(f"| {label} | {statistics.median(values):.1f} |")
     print(f"| open / closed (median of the rounds'; target at most 1.1) | "
-          f"{_ratio(rates['open loop'], rates['closed loop']):.2f} |")
+          f"{median_ratio(rates['open loop'], rates['closed loop']):.2f} |")
 
 
 if __name__ == "__main__":

@@ -19,7 +19,8 @@ speed in at most 60 s.
    case with two surfaces and six outputs at most 1.2 times the gust-only linear system):
    ``linear_system`` of the deformed wing at 40 m/s, 5 deg, with the default reduction (gust
    and response checks, balancing), gust only against the aileron and flap of
-   ``benchmarks/control_surfaces.py`` with its six outputs (median of 3, the two alternated).
+   ``benchmarks/control_surfaces.py`` with its six outputs (seven rounds, the two alternated;
+   the median of the rounds' ratios).
 
 Run: ``python benchmarks/flutter.py [--baseline] [--sweep]``. The analyses hold BLAS to one
 thread on the CPU (``AEROWARP_BLAS_THREADS``, default 1): on a 2-core machine OpenBLAS's
@@ -37,7 +38,7 @@ import time
 import numpy as np
 
 import stability
-from control_surfaces import OUTPUTS, SURFACES
+from control_surfaces import OUTPUTS, SURFACES, alternated, median_ratio
 from stability.aeroelastic import linear_model
 
 SHARPY_SECONDS = 172.0      # SHARPy 2.4, one deformed speed at these settings, two cores (issue 14)
@@ -61,21 +62,17 @@ def per_speed(wing, **settings):
     return {key: statistics.median(s.get(key, 0.0) for s in stages) for key in (*STAGES, "total")}, model
 
 
-def with_surfaces(wing, repeats: int = 3):
-    """Median seconds and states of the linear system at 40 m/s, 5 deg: gust only and with two
-    surfaces and six outputs, the two alternated (the machine's drift shared)."""
+def with_surfaces(wing, repeats: int = 7):
+    """The linear system at 40 m/s, 5 deg, gust only and with two surfaces and six outputs, the
+    two alternated ``repeats`` times (the machine's drift shared): {label: (median seconds,
+    states)} and the median of the rounds' ratios."""
     surfaced = wing.replace(control_surfaces=SURFACES)
-    times = {"gust only": [], "aileron + flap, 6 outputs": []}
-    states = {}
-    for _ in range(repeats):
-        for label, build in (("gust only", lambda: stability.linear_system(wing, 40.0, alpha_deg=5.0)),
-                             ("aileron + flap, 6 outputs",
-                              lambda: stability.linear_system(surfaced, 40.0, alpha_deg=5.0, outputs=OUTPUTS))):
-            t = time.perf_counter()
-            system = build()
-            times[label].append(time.perf_counter() - t)
-            states[label] = system.nstates
-    return {label: (statistics.median(t), states[label]) for label, t in times.items()}
+    built = alternated({"gust only": lambda: stability.linear_system(wing, 40.0, alpha_deg=5.0),
+                         "aileron + flap, 6 outputs": lambda: stability.linear_system(
+                             surfaced, 40.0, alpha_deg=5.0, outputs=OUTPUTS)}, repeats)
+    (gust, _), (surf, _) = built.values()
+    return ({label: (statistics.median(t), system.nstates) for label, (t, system) in built.items()},
+            median_ratio(surf, gust))
 
 
 def main() -> None:
@@ -115,11 +112,11 @@ def main() -> None:
     print(f"full-order reference at 43 m/s ({model.full_aero.n_states} aero states): {seconds:.1f} s, "
           f"{exact.iterations.sum()} secant iterations; largest distance of the reduced model's "
           f"eigenvalues {true.max():.1e} (estimate {model.error.max_damping_error:.1e})")
-    cases = with_surfaces(wing)
+    cases, ratio = with_surfaces(wing)
     (gust_s, gust_n), (surf_s, surf_n) = cases.values()
-    print(f"linear system at 40 m/s, 5 deg (median of 3): gust only {gust_s:.2f} s, {gust_n} states; "
-          f"aileron + flap, 6 outputs {surf_s:.2f} s, {surf_n} states; ratio {surf_s / gust_s:.2f} "
-          f"(target at most 1.2)")
+    print(f"linear system at 40 m/s, 5 deg (7 rounds alternated, medians): gust only {gust_s:.2f} s, "
+          f"{gust_n} states; aileron + flap, 6 outputs {surf_s:.2f} s, {surf_n} states; ratio (the "
+          f"rounds' median) {ratio:.2f} (target at most 1.2)")
     straight = stability.cases.pazy(skin=True, n_span=30)
     speeds = np.arange(10.0, 90.5, 1.0)
     t = time.perf_counter()
