@@ -20,7 +20,10 @@ flutter sweep over 40-56 m/s in 4 m/s steps, refined to 0.05 m/s. Timed:
 
 1, 2 and the one-worker map of 3 run in turn, ``--repeats`` rounds (default 3), and the
 overhead is the median of the rounds' ratios: a machine whose speed drifts by 10-40 % between
-runs minutes apart cannot resolve a few per cent from single runs.
+runs minutes apart cannot resolve a few per cent from single runs. So each one-worker map also
+gives its overhead within the run: its wall time over the seconds its tasks computed on the
+worker (Dask's task stream), which no drift between runs enters (a slowing of the compute by
+the client's writes beside it on the other core counts as compute there).
 
 Run: ``python benchmarks/maps.py`` (add ``--main-job`` to time ``aerowarp pazy`` as well).
 """
@@ -74,6 +77,20 @@ def _map(folder: Path, client, angles=ANGLES) -> float:
     return elapsed
 
 
+def _timed_map(folder: Path, client) -> tuple:
+    """The map on ``client``'s cluster: (seconds, the seconds its tasks computed on the
+    workers, from Dask's task stream). Their difference is what the store and Dask add to the
+    map's wall time in the same run, free of the machine's drift between runs (a neighbour's
+    slowing of the compute counts as compute)."""
+    from distributed import get_task_stream
+
+    with get_task_stream(client) as stream:
+        elapsed = _map(folder, client)
+    computed = sum(part["stop"] - part["start"] for task in stream.data for part in task["startstops"]
+                   if part["action"] == "compute")
+    return elapsed, computed
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--main-job", action="store_true", help="time `aerowarp pazy` too (minutes)")
@@ -101,15 +118,17 @@ def main(argv=None) -> None:
             for r in range(args.repeats):
                 plain = _plain_loop()
                 serial = _map(folder, "serial")
-                one = _map(folder, client)
-                rounds.append((plain, serial, one))
+                one, computed = _timed_map(folder, client)
+                rounds.append((plain, serial, one, computed))
                 # each time as it comes (a cut run keeps them)
                 print(f"  round {r + 1}: plain loop {plain:.2f} s, map in one process {serial:.2f} s "
                       f"({100 * (serial / plain - 1):+.1f} %), 1 worker {one:.2f} s "
-                      f"({100 * (one / plain - 1):+.1f} %)", flush=True)
-        plain, serial, overhead = (float(np.median(c)) for c in zip(*rounds))
-        to_serial = float(np.median([s_ / p for p, s_, _ in rounds]))
-        to_one = float(np.median([o / p for p, _, o in rounds]))
+                      f"({100 * (one / plain - 1):+.1f} %; its tasks computed {computed:.2f} s, "
+                      f"{100 * (one / computed - 1):+.1f} %)", flush=True)
+        plain, serial, overhead, _ = (float(np.median(c)) for c in zip(*rounds))
+        to_serial = float(np.median([r_[1] / r_[0] for r_ in rounds]))
+        to_one = float(np.median([r_[2] / r_[0] for r_ in rounds]))
+        in_run = float(np.median([r_[2] / r_[3] for r_ in rounds]))
         times = {}
         for n in counts:
             if n == 1 and scaling is ANGLES:
@@ -126,6 +145,8 @@ def main(argv=None) -> None:
     print(f"| map, one process (store) | {serial:.2f} | {to_serial:.3f} |")
     print(f"| map, LocalCluster of 1 worker | {overhead:.2f} | {to_one:.3f} |")
     print(f"| overhead of store and Dask, 1 worker (target at most 5 %) | | {100 * (to_one - 1):+.1f} % |")
+    print(f"| the same in each run: the map's time over its tasks' compute on the worker (Dask's task "
+          f"stream) | | {100 * (in_run - 1):+.1f} % |")
     print(f"\n| workers ({scaling.size}-task map) | seconds | speed-up over 1 worker | per worker "
           f"(target 0.7 on 16 cores) |")
     print("|---|---|---|---|")
