@@ -55,8 +55,8 @@ def main() -> None:
     with_surfaces = wing.replace(control_surfaces=SURFACES)
     stability.linear_system(wing, 40.0, alpha_deg=5.0)          # warm-up: kernels and element functions
     built = alternated({"gust only": lambda: stability.linear_system(wing, 40.0, alpha_deg=5.0),
-                         "aileron + flap, 6 outputs": lambda: stability.linear_system(
-                             with_surfaces, 40.0, alpha_deg=5.0, outputs=OUTPUTS)}, 3)
+                        "aileron + flap, 6 outputs": lambda: stability.linear_system(
+                            with_surfaces, 40.0, alpha_deg=5.0, outputs=OUTPUTS)}, 3)
     print("| linear system, deformed Pazy, 5 deg, 40 m/s (3 rounds, alternated) | seconds (median) | states |")
     print("|---|---|---|")
     for label, (seconds, system) in built.items():

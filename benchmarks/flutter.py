@@ -68,8 +68,8 @@ def with_surfaces(wing, repeats: int = 7):
     states)} and the median of the rounds' ratios."""
     surfaced = wing.replace(control_surfaces=SURFACES)
     built = alternated({"gust only": lambda: stability.linear_system(wing, 40.0, alpha_deg=5.0),
-                         "aileron + flap, 6 outputs": lambda: stability.linear_system(
-                             surfaced, 40.0, alpha_deg=5.0, outputs=OUTPUTS)}, repeats)
+                        "aileron + flap, 6 outputs": lambda: stability.linear_system(
+                            surfaced, 40.0, alpha_deg=5.0, outputs=OUTPUTS)}, repeats)
     (gust, _), (surf, _) = built.values()
     return ({label: (statistics.median(t), system.nstates) for label, (t, system) in built.items()},
             median_ratio(surf, gust))
