@@ -842,22 +842,36 @@ def _unset_env(name: str):
             os.environ[name] = saved
 
 
+def _map_workers(tasks: int | None, cores: int) -> int:
+    """Worker processes for ``tasks`` tasks on ``cores``: one per core, or one per task where
+    the tasks outnumber the cores by at most half. A second round of a few tasks would leave
+    most workers idle; all the tasks at once, sharing the cores, end sooner (three flutter
+    tasks on two cores: 32.5-33.2 s against 39.0-39.4 s in two rounds)."""
+    if tasks is not None and cores < tasks <= cores + cores // 2:
+        return int(tasks)
+    return cores
+
+
 @contextmanager
-def local_client(workers: int | None = None):
+def local_client(workers: int | None = None, tasks: int | None = None):
     """Context manager: a ``dask.distributed.Client`` of a LocalCluster made for it (closed at
-    the end) of ``workers`` single-threaded worker processes (default one per core), each
-    splitting aerowarp's CPU kernels over its share of the cores (``AEROWARP_CPU_THREADS``), so
-    that workers x threads = cores. Several maps may share it (the main job does).
+    the end) of ``workers`` single-threaded worker processes, each splitting aerowarp's CPU
+    kernels over its share of the cores (``AEROWARP_CPU_THREADS``, at least one). Several maps
+    may share it (the main job does).
 
     Parameters
     ----------
     workers : int or None
-        Worker processes.
+        Worker processes; None: one per core, or one per task for a map of ``tasks`` tasks
+        that outnumber the cores by at most half (all of them at once, the cores shared,
+        instead of a second round that leaves most workers idle).
+    tasks : int or None
+        The tasks the cluster is for (None: not known).
     """
     import dask
     from dask.distributed import Client, LocalCluster
 
-    n = _cores() if workers is None else workers
+    n = _map_workers(tasks, _cores()) if workers is None else workers
     if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     env = {"AEROWARP_CPU_THREADS": str(max(1, _cores() // n))}
@@ -868,14 +882,15 @@ def local_client(workers: int | None = None):
 
 
 @contextmanager
-def _executor(client, workers: int | None):
-    """Where the map's tasks run: a Dask client (made for the map, and closed after it, where
-    ``client`` is None (:func:`local_client`) or an address), or "serial" for this process."""
+def _executor(client, workers: int | None, tasks: int):
+    """Where the map's ``tasks`` tasks run: a Dask client (made for the map, and closed after
+    it, where ``client`` is None (:func:`local_client`) or an address), or "serial" for this
+    process."""
     if isinstance(client, str) and client == "serial":
         yield "serial"
         return
     if client is None:
-        with local_client(workers) as own:
+        with local_client(workers, tasks) as own:
             yield own
     elif isinstance(client, str):
         from dask.distributed import Client
@@ -913,7 +928,7 @@ def _run(cls, store: pathlib.Path, meta: dict, tasks: list, client, workers, pro
                disable=not progress)
     computed = 0
     try:
-        with _sigterm_as_interrupt(), _executor(client, workers) as runner:
+        with _sigterm_as_interrupt(), _executor(client, workers, len(todo)) as runner:
             if runner == "serial":
                 for wing, key, function, args in todo:
                     _write(store, wing, key, *_recorded(function, *args))

@@ -259,3 +259,22 @@ def test_a_local_clients_workers_share_the_cores(monkeypatch):
     with pytest.raises(ValueError, match="workers must be a positive integer"):
         with stability.maps.local_client(0):
             pass
+
+
+def test_a_map_of_a_few_more_tasks_than_cores_runs_them_all_at_once():
+    """One worker a core, or one a task where the tasks outnumber the cores by at most half (a
+    second round of a few tasks would leave most workers idle)."""
+    from stability.maps import _map_workers
+
+    assert [_map_workers(n, 16) for n in (None, 1, 16, 17, 21, 24, 25, 100)] == [16, 16, 16, 17, 21, 24, 16, 16]
+    assert [_map_workers(n, 2) for n in (1, 2, 3, 4)] == [2, 2, 3, 2]
+    assert _map_workers(1, 1) == 1 and _map_workers(2, 1) == 1
+
+
+@pytest.mark.slow
+def test_a_local_client_for_a_map_of_three_tasks_on_two_cores(monkeypatch):
+    pytest.importorskip("dask.distributed")
+    monkeypatch.setattr(stability.maps, "_cores", lambda: 2)
+    with stability.maps.local_client(tasks=3) as client:
+        threads = client.run(lambda: os.environ.get("AEROWARP_CPU_THREADS"))
+    assert sorted(threads.values()) == ["1", "1", "1"]          # three workers, a thread each

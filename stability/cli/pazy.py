@@ -205,6 +205,8 @@ def pazy_static(out_dir: Path, progress: bool = True, client=None, workers: int 
 
 
 FLUTTER_ANGLES = [0.25, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
+#: The angles of ``aerowarp pazy --quick``.
+QUICK_ANGLES = [1.0, 3.0, 5.0, 7.0]
 #: The flutter study's speeds, m/s (a coarse grid; each event refined to 0.05 m/s): the deformed
 #: wings' and the straight wings' (the one with the trailing-edge mass goes unstable near 88 m/s).
 FLUTTER_SPEEDS = (20.0, 80.0)
@@ -341,7 +343,8 @@ def run_pazy(out_dir: Path, progress: bool = True, quick: bool = False, workers:
              client=None, lco: bool | None = None, device: str | None = None) -> None:
     """The main job: the beam-only checks in this process, then the static curves and the
     flutter study as maps on one Dask cluster (``client``; default a LocalCluster of
-    ``workers`` processes, one per core), then the gust response, and the limit-cycle study
+    ``workers`` processes, one per core or one per flutter task, :func:`~stability.maps.local_client`),
+    then the gust response, and the limit-cycle study
     (``lco``: True, False, or None for "where a CUDA device is present", on it). ``quick``: the
     flutter study at 1, 3, 5, 7 deg into ``pazy_quick.zarr``. ``device``: the Warp device of
     the maps' and the gust run's aerodynamics (None: the CPU)."""
@@ -361,11 +364,13 @@ def run_pazy(out_dir: Path, progress: bool = True, quick: bool = False, workers:
     for check in (pazy_modes, pazy_bending, pazy_torsion, pazy_deformed_modes):
         timed("beam checks", check, out_dir)
     t = time.perf_counter()
-    with (nullcontext(client) if client is not None else local_client(workers)) as runner:
+    # the flutter map's tasks: both skins at each angle, and the straight cases
+    tasks = 2 * len(QUICK_ANGLES if quick else FLUTTER_ANGLES) + len(STRAIGHT_CASES)
+    with (nullcontext(client) if client is not None else local_client(workers, tasks)) as runner:
         parts["cluster start"] = time.perf_counter() - t
         timed("static map", pazy_static, out_dir, progress=progress, client=runner, device=device)
         if quick:
-            timed("flutter map", pazy_flutter, out_dir, angles=[1.0, 3.0, 5.0, 7.0], progress=progress,
+            timed("flutter map", pazy_flutter, out_dir, angles=QUICK_ANGLES, progress=progress,
                   client=runner, store=out_dir / "pazy_quick.zarr", device=device)
         else:
             timed("flutter map", pazy_flutter, out_dir, progress=progress, client=runner, device=device)
