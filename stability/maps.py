@@ -13,7 +13,8 @@ Each task's result is written to the store as soon as it finishes, by an atomic 
 interrupted map (Ctrl-C, SIGTERM, a crash) leaves a consistent store, and a rerun with the same
 store computes only what is missing. A task that fails records its error beside the results and
 the others go on. With ``client=None`` the tasks run on a ``dask.distributed.LocalCluster`` of
-single-threaded workers, one per core; a ``dask.distributed.Client`` or a scheduler address runs
+single-threaded workers, one per core (one per task where the tasks outnumber the cores by at
+most half: :func:`local_client`); a ``dask.distributed.Client`` or a scheduler address runs
 them on that cluster unchanged; ``client="serial"`` runs them one after the other in this
 process.
 
@@ -983,7 +984,7 @@ def flutter_map(wings, angles, speeds, density: float = 1.225, store="flutter_ma
         store of another map (other wings, angles, speeds or settings) is refused.
     client : None, "serial", a dask.distributed.Client or a scheduler address
         Where the tasks run: None, a LocalCluster of ``workers`` single-threaded workers (default
-        one per core); "serial", this process.
+        one per core, or one per task, :func:`local_client`); "serial", this process.
     refine : bool
         Onsets by bisection (``flutter_sweep(refine=True)``).
     deformed : bool or dict of str to bool

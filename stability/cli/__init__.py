@@ -43,7 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true",
                    help="flutter study at 1, 3, 5, 7 deg only (into pazy_quick.zarr)")
     p.add_argument("--workers", type=count, default=None,
-                   help="worker processes of the local Dask cluster (default one per core)")
+                   help="worker processes of the local Dask cluster (default one per core, or one per task "
+                        "where the tasks outnumber the cores by at most half)")
     p.add_argument("--lco", action="store_true",
                    help="add the limit-cycle study at 3, 5, 7 deg (time marching: hours on a laptop CPU; "
                         "the default where a CUDA device is present)")
