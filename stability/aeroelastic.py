@@ -392,9 +392,9 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
     # the response check holds the outputs that drive the structure and the root loads; the
     # hinge moments, local to the surfaces' panels, are reported with their own error
     checked_rows = slice(0, projected.C.shape[0] - n_hinges)
+    initial_checks = _gust_check_points(structure, projected.dt) if gust_tol is not None else None
     # the surfaces' own reduced models need nothing of the main model's: begun first, beside it
-    surface_roms = (_surface_roms_beside(projected, surface_points, order, surface_columns,
-                                         _gust_check_points(structure, projected.dt) if gust_tol is not None else None,
+    surface_roms = (_surface_roms_beside(projected, surface_points, order, surface_columns, initial_checks,
                                          checked_rows, gust_tol, settings) if n_controls else None)
     if automatic:
         basis, _ = _automatic_basis(projected, operator, structure, velocity, semichord, order,
@@ -437,7 +437,7 @@ def reduce(stage: Linearised, settings: LinearSettings) -> LinearModel:
         return per_point, float(per_point.max(initial=0.0))
 
     exogenous = [(c, None) for c in range(first + 2 * n_controls, projected.B.shape[1])]
-    checks = _gust_check_points(structure, projected.dt) if exogenous and gust_tol is not None else None
+    checks = initial_checks if exogenous else None
     # the full-order responses at the check points, solved once for every model checked there
     responses = ResponseCheck(projected, exogenous, checked_rows) if checks is not None else None
     # an undeformed model serving a range of speeds (rescaled) is checked across it too
@@ -695,8 +695,7 @@ def _surface_roms_beside(projected, points, order: int, surfaces, checks, rows, 
 
     def build():
         start = time.perf_counter()
-        blocks = _surface_roms(forked, operator, points, order, surfaces, checks, rows, gust_tol, settings,
-                               dict(error_estimate=0.0))
+        blocks = _surface_roms(forked, operator, points, order, surfaces, checks, rows, gust_tol, settings)
         return blocks, time.perf_counter() - start
 
     if aerowarp.cpu_threads() == 1:
@@ -708,7 +707,7 @@ def _surface_roms_beside(projected, points, order: int, surfaces, checks, rows, 
 
 
 def _surface_roms(projected, operator, points, order: int, surfaces, checks, rows, gust_tol,
-                  settings: LinearSettings, spent: dict) -> list:
+                  settings: LinearSettings) -> list:
     """The reduced models of the control surfaces' inputs, one a surface (``surfaces``: the
     columns of each one's deflection and rate): ``order`` block moments at ``points``, then
     rounds of the full-order response to the deflection with its backward-difference rate at
@@ -716,7 +715,7 @@ def _surface_roms(projected, operator, points, order: int, surfaces, checks, row
     ``rows``), the check refined around them, as the gust's; block moments at spurious poles
     outside the unit circle. The surfaces go through the rounds together, sharing the check
     points and so each round's full-order solves. Returns (model, response error or None
-    without a check, rounds) a surface; the check's seconds go to ``spent["error_estimate"]``.
+    without a check, rounds) a surface.
 
     The models are larger than their input-output maps need: a direction's wake part is a single
     tone ``z^-k`` along the K wake rows, which the wake's shift nearly keeps, so a model is right
@@ -746,9 +745,7 @@ def _surface_roms(projected, operator, points, order: int, surfaces, checks, row
             unstable[j] = np.empty(0) if roms[j].stable else _unstable_poles(roms[j])
         bad = {}
         if responses is not None:
-            start = time.perf_counter()
             judged = responses.errors_each([roms[j] for j in active], checks, active)
-            spent["error_estimate"] += time.perf_counter() - start
             for j, (per_point, error) in zip(active, judged):
                 errors[j] = error
                 if error > gust_tol:
@@ -769,9 +766,7 @@ def _surface_roms(projected, operator, points, order: int, surfaces, checks, row
         if unstable[j].size and settings.stabilise:
             roms[j] = _driven_by(bases[j].project(order, stabilise=True), surfaces[j])
             if responses is not None:
-                start = time.perf_counter()
                 errors[j] = responses.errors_each([roms[j]], checks, [j])[0][1]
-                spent["error_estimate"] += time.perf_counter() - start
     return list(zip(roms, errors, rounds))
 
 

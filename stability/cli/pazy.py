@@ -218,6 +218,15 @@ STRAIGHT_CASES = (("straight_skin_on", "on", "no"), ("straight_skin_off", "off",
                   ("straight_skin_on_te_mass", "on", "yes"))
 
 
+def pazy_flutter_angles(angles=FLUTTER_ANGLES) -> dict:
+    """The flutter study's root angles (deg) by wing name: both skins deformed at ``angles``,
+    the largest first (the longest chains, so that the workers finish together), and the
+    straight cases at 0 deg; a task each."""
+    deformed = sorted(map(float, angles), reverse=True)
+    names = ["skin_on", "skin_off", *(name for name, _, _ in STRAIGHT_CASES)]
+    return {name: ([0.0] if name.startswith("straight") else deformed) for name in names}
+
+
 def pazy_flutter_wings() -> dict:
     """The flutter study's wings by their names in the store (M = 16, N = 30): the two skins
     deformed, and the straight cases."""
@@ -237,9 +246,7 @@ def pazy_flutter(out_dir: Path, angles=FLUTTER_ANGLES, speed_step: float = 4.0, 
     the store (:func:`report_pazy_flutter`). ``device``: the Warp device of the linear models'
     aerodynamics (None: the CPU; a GPU is shared by the map's workers). Returns the FlutterMap."""
     wings = pazy_flutter_wings()
-    # the longest chains (the largest angles) first, so that the workers finish together
-    deformed = sorted(map(float, angles), reverse=True)
-    per_wing = {name: ([0.0] if name.startswith("straight") else deformed) for name in wings}
+    per_wing = pazy_flutter_angles(angles)
     speeds = {name: np.arange(lo, hi + 1e-9, speed_step) for name, (lo, hi) in
               ((name, STRAIGHT_SPEEDS if name.startswith("straight") else FLUTTER_SPEEDS) for name in wings)}
     store = store or out_dir / "pazy.zarr"
@@ -364,8 +371,7 @@ def run_pazy(out_dir: Path, progress: bool = True, quick: bool = False, workers:
     for check in (pazy_modes, pazy_bending, pazy_torsion, pazy_deformed_modes):
         timed("beam checks", check, out_dir)
     t = time.perf_counter()
-    # the flutter map's tasks: both skins at each angle, and the straight cases
-    tasks = 2 * len(QUICK_ANGLES if quick else FLUTTER_ANGLES) + len(STRAIGHT_CASES)
+    tasks = sum(map(len, pazy_flutter_angles(QUICK_ANGLES if quick else FLUTTER_ANGLES).values()))
     with (nullcontext(client) if client is not None else local_client(workers, tasks)) as runner:
         parts["cluster start"] = time.perf_counter() - t
         timed("static map", pazy_static, out_dir, progress=progress, client=runner, device=device)
