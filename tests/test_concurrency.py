@@ -138,11 +138,14 @@ def test_blas_limit_holds_while_another_thread_leaves_its_own():
             inside.set()
             leave.wait()
 
-    other = threading.Thread(target=hold)
+    other = threading.Thread(target=hold, daemon=True)
     other.start()
     inside.wait()
-    with aerowarp.blas_threads("cpu"):
-        assert _blas_threads_now() == 1
-        leave.set()
-        other.join()
-        assert _blas_threads_now() == 1, "the other thread's exit lifted this thread's limit"
+    try:
+        with aerowarp.blas_threads("cpu"):
+            assert _blas_threads_now() == 1
+            leave.set()
+            other.join()
+            assert _blas_threads_now() == 1, "the other thread's exit lifted this thread's limit"
+    finally:
+        leave.set()     # a failed assertion lets the other thread out (else the run hangs at exit)
