@@ -789,14 +789,9 @@ def _surface_roms(projected, operator, points, order: int, surfaces, checks, row
 def _block_decomposition(parts) -> tuple:
     """The eigenvalues and left and right eigenvectors (columns) of a block-diagonal matrix from
     its blocks' (``parts``: (mu, w, v) a block, in order)."""
-    n = sum(len(mu) for mu, _, _ in parts)
-    w, v = np.zeros((n, n), dtype=complex), np.zeros((n, n), dtype=complex)
-    at = 0
-    for mu, w_b, v_b in parts:
-        k = len(mu)
-        w[at:at + k, at:at + k], v[at:at + k, at:at + k] = w_b, v_b
-        at += k
-    return np.concatenate([mu for mu, _, _ in parts]).astype(complex), w, v
+    mu, w, v = zip(*parts)
+    return (np.concatenate(mu).astype(complex), sla.block_diag(*w).astype(complex),
+            sla.block_diag(*v).astype(complex))
 
 
 def rescaled(model: LinearModel, velocity: float) -> AeroelasticSystem:
